@@ -1,0 +1,278 @@
+"""Error-controlled one-step integration over a communication step.
+
+Two embedded one-step methods share one step-size controller:
+
+* ``"explicit"``: Dormand-Prince 5(4) (FSAL), cheap when the dynamics are not
+  stiff (``"lagrange"`` and ``"eq33"`` with Table 1).
+* ``"exponential"``: the exponential Rosenbrock method exprb32 of Hochbruck,
+  Ostermann and Schweitzer (SIAM J. Numer. Anal. 47, 2009), order 3 with an
+  embedded order-2 solution, built on the analytic Jacobian. The linearised
+  dynamics are propagated exactly by phi-functions (computed with
+  ``scipy.linalg.expm`` of augmented matrices), so the lightly damped
+  3.9e5 rad/s oscillation of Eq. 17 with Table 1 costs no step-size
+  reduction: only the nonlinear remainder is error-controlled.
+
+The controller starts explicit and switches to exponential when an
+explicit communication step needs more than ``switch_substeps`` substeps (the
+sign of stiffness: step sizes bounded by stability, not accuracy). After
+``retry_after`` communication steps in exponential mode it tries explicit
+again. Switching never changes what is controlled, only what it costs: both
+methods meet the same tolerance.
+
+Errors are measured per component as e_i / (atol_i + rtol max(|y_i|, |y_new_i|))
+in the RMS norm, with atol_i = ``atol_scale`` * rtol (in the component's SI unit).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+# Dormand-Prince 5(4) tableau.
+_A21 = 1 / 5
+_A31, _A32 = 3 / 40, 9 / 40
+_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
+_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+_E1, _E3, _E4, _E5, _E6, _E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
+
+DEFAULT_RTOL = 1e-8
+
+
+class IntegrationError(RuntimeError):
+    """The integrator could not complete a communication step."""
+
+    def __init__(self, message, t=None, y=None):
+        super().__init__(message)
+        self.t = t
+        self.y = None if y is None else tuple(float(v) for v in y)
+
+
+class SingularStateError(IntegrationError):
+    """The state reached a singular configuration (|alpha| -> pi/2, tan singular)."""
+
+
+def phi1_apply(hJ: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """phi_1(hJ) v, from the exponential of the augmented matrix [[hJ, v], [0, 0]]."""
+    n = hJ.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = hJ
+    M[:n, n] = v
+    return expm(M)[:n, n]
+
+
+def phi3_apply(hJ: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """phi_3(hJ) v, from the exponential of [[hJ, v, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0, 0, 0]]."""
+    n = hJ.shape[0]
+    M = np.zeros((n + 3, n + 3))
+    M[:n, :n] = hJ
+    M[:n, n] = v
+    M[n, n + 1] = 1.0
+    M[n + 1, n + 2] = 1.0
+    return expm(M)[:n, n + 2]
+
+
+class Integrator:
+    """Adaptive integrator advancing y over one communication step with held inputs.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance [-] (from fmi2SetupExperiment; default 1e-8).
+    atol_scale : float
+        Absolute tolerance per component = atol_scale * rtol [SI unit of the component].
+    alpha_max : float
+        |alpha| limit [rad]; reaching it raises :class:`SingularStateError`.
+    max_substeps : int
+        Hard cap on substeps in one communication step, so a step can never hang.
+    switch_substeps, retry_after : int
+        Stiffness switching thresholds (see module docstring).
+    """
+
+    def __init__(self, rtol=DEFAULT_RTOL, atol_scale=1e-2, alpha_max=math.radians(89.0),
+                 max_substeps=200_000, switch_substeps=12, retry_after=200, method="auto"):
+        if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and 0 < rtol < 1):
+            raise ValueError(f"tolerance = {rtol!r}: expected 0 < tolerance < 1")
+        if method not in ("auto", "explicit", "exponential"):
+            raise ValueError(f"method = {method!r}: expected 'auto', 'explicit' or 'exponential'")
+        self.rtol = float(rtol)
+        self.atol = float(atol_scale) * self.rtol
+        self.alpha_max = float(alpha_max)
+        self.max_substeps = int(max_substeps)
+        self.switch_substeps = int(switch_substeps)
+        self.retry_after = int(retry_after)
+        self.method = method
+        # persistent state (part of the FMU state)
+        self.h = None  # proposed next substep [s]
+        self.mode = "exponential" if method == "exponential" else "explicit"
+        self.mode_age = 0  # communication steps spent in the current mode
+        # statistics (not part of the results)
+        self.n_accepted = 0
+        self.n_rejected = 0
+        self.n_rhs = 0
+        self.n_jac = 0
+
+    # ------------------------------------------------------------ state
+    def get_state(self) -> dict:
+        return {"h": self.h, "mode": self.mode, "mode_age": self.mode_age}
+
+    def set_state(self, s: dict) -> None:
+        self.h = s["h"]
+        self.mode = s["mode"]
+        self.mode_age = s["mode_age"]
+
+    # ------------------------------------------------------------ norms
+    def _err_norm(self, y, y1, e):
+        rtol = self.rtol
+        atol = self.atol
+        acc = 0.0
+        for a, b, ei in zip(y, y1, e):
+            sc = atol + rtol * max(abs(a), abs(b))
+            r = ei / sc
+            acc += r * r
+        val = math.sqrt(acc / len(e))
+        return val if math.isfinite(val) else math.inf
+
+    # ---------------------------------------------------------- methods
+    def _dp5(self, f, y, h, k1):
+        r = range(len(y))
+        k2 = f([y[i] + h * _A21 * k1[i] for i in r])
+        k3 = f([y[i] + h * (_A31 * k1[i] + _A32 * k2[i]) for i in r])
+        k4 = f([y[i] + h * (_A41 * k1[i] + _A42 * k2[i] + _A43 * k3[i]) for i in r])
+        k5 = f([y[i] + h * (_A51 * k1[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i]) for i in r])
+        k6 = f([y[i] + h * (_A61 * k1[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i] + _A65 * k5[i]) for i in r])
+        y1 = [y[i] + h * (_B1 * k1[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i] + _B6 * k6[i]) for i in r]
+        k7 = f(y1)
+        self.n_rhs += 6
+        e = [h * (_E1 * k1[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i] + _E7 * k7[i]) for i in r]
+        return y1, k7, e
+
+    def _exprb32(self, f, jac, y, h, f0):
+        J = jac(y)
+        self.n_jac += 1
+        hJ = h * J
+        yv = np.asarray(y, dtype=float)
+        F0 = np.asarray(f0, dtype=float)
+        if not (np.all(np.isfinite(hJ)) and np.all(np.isfinite(F0))):
+            return None, None, None
+        U2 = yv + phi1_apply(hJ, h * F0)
+        FU = np.asarray(f(U2.tolist()), dtype=float)
+        self.n_rhs += 1
+        D2 = FU - F0 - J @ (U2 - yv)
+        if not np.all(np.isfinite(D2)):
+            return None, None, None
+        corr = 2.0 * phi3_apply(hJ, h * D2)
+        y1 = (U2 + corr).tolist()
+        return y1, None, corr.tolist()
+
+    # ---------------------------------------------------------- driver
+    def advance(self, model, y, t, H, T_m, T_s):
+        """Integrate ``model`` from t to t + H with the torques held.
+
+        Parameters
+        ----------
+        model : EquationSet
+            Provides ``rhs(y, T_m, T_s)`` and ``jac(y, T_m, T_s)``.
+        y : sequence of float
+            State (phi, phi_dot, alpha, alpha_dot, z) at t.
+        t, H : float
+            Start time [s] and communication step size [s], H > 0.
+        T_m, T_s : float
+            Held torques [N m].
+
+        Returns
+        -------
+        list of float
+            The state at t + H.
+
+        Raises
+        ------
+        SingularStateError
+            If |alpha| reaches ``alpha_max`` or the right-hand side stops
+            being finite; ``t`` and ``y`` of the error give the last accepted state.
+        IntegrationError
+            If the step size underflows or ``max_substeps`` is exceeded.
+        """
+        rhs = model.rhs
+
+        def f(v):
+            return rhs(v, T_m, T_s)
+
+        def jac(v):
+            return model.jac(v, T_m, T_s)
+
+        t_end = t + H
+        y = list(y)
+        k1 = f(y)
+        self.n_rhs += 1
+        h = H if self.h is None else min(self.h, H)
+        n_sub = 0
+        h_min = 1e-14 * max(1.0, abs(t_end))
+        if self.mode == "exponential" and self.method == "auto" and self.mode_age >= self.retry_after:
+            self.mode = "explicit"
+            self.mode_age = 0
+        n_try = 0
+        while True:
+            remaining = t_end - t
+            if remaining <= 1e-15 * max(1.0, abs(t_end)):
+                break
+            last = h >= remaining * (1.0 - 1e-12)
+            h_prop = h
+            if last:
+                h = remaining
+            if self.mode == "explicit":
+                y1, k7, e = self._dp5(f, y, h, k1)
+                q = 5.0
+            else:
+                y1, k7, e = self._exprb32(f, jac, y, h, k1)
+                q = 3.0
+            err = math.inf if y1 is None else self._err_norm(y, y1, e)
+            if err <= 1.0:
+                # accepted
+                self.n_accepted += 1
+                n_sub += 1
+                t = t_end if last else t + h
+                if abs(y1[2]) >= self.alpha_max:
+                    raise SingularStateError(
+                        f"|alpha| = {abs(y1[2]):.6g} rad reached alpha_max = {self.alpha_max:.6g} rad "
+                        f"(tan(alpha) is singular at pi/2) at t = {t:.9g} s",
+                        t=t, y=y1)
+                y = y1
+                if k7 is None:
+                    k1 = f(y)
+                    self.n_rhs += 1
+                else:
+                    k1 = k7
+                fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-1.0 / q)))
+                h_next = h * fac
+                if not last:
+                    h = h_next
+                else:
+                    self.h = max(h_next, h_prop)
+                if (self.method == "auto" and self.mode == "explicit"
+                        and n_sub > self.switch_substeps):
+                    self.mode = "exponential"
+                    self.mode_age = 0
+                    h = t_end - t
+            else:
+                self.n_rejected += 1
+                fac = 0.2 if not math.isfinite(err) else min(1.0, max(0.2, 0.9 * err ** (-1.0 / q)))
+                h = h * fac
+                if h < h_min:
+                    if y1 is None or not math.isfinite(err):
+                        raise SingularStateError(
+                            f"the right-hand side is not finite near t = {t:.9g} s "
+                            f"(alpha = {y[2]:.6g} rad): the state is singular",
+                            t=t, y=y)
+                    raise IntegrationError(
+                        f"step size underflow (h = {h:.3g} s) at t = {t:.9g} s; "
+                        f"the tolerance {self.rtol:g} cannot be met", t=t, y=y)
+            n_try += 1
+            if n_try > self.max_substeps:
+                raise IntegrationError(
+                    f"more than {self.max_substeps} substeps in one communication step at t = {t:.9g} s",
+                    t=t, y=y)
+        self.mode_age += 1
+        return y

@@ -91,7 +91,7 @@ class Integrator:
         Stiffness switching thresholds (see module docstring).
     """
 
-    def __init__(self, rtol=DEFAULT_RTOL, atol_scale=1e-2, alpha_max=math.radians(89.0),
+    def __init__(self, rtol=DEFAULT_RTOL, atol_scale=1e-3, alpha_max=math.radians(89.0),
                  max_substeps=200_000, switch_substeps=12, retry_after=200, method="auto"):
         if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and 0 < rtol < 1):
             raise ValueError(f"tolerance = {rtol!r}: expected 0 < tolerance < 1")

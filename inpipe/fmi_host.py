@@ -1,0 +1,191 @@
+"""A thin host for FMI 2.0 Co-Simulation FMUs on top of fmpy.
+
+One call per FMI function, variables addressed by name, and the FMU's log
+kept per instance so that a failure can be reported with the FMU's own message.
+"""
+from __future__ import annotations
+
+import shutil
+from ctypes import byref
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy import calloc, free
+
+_STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+
+class FmuError(RuntimeError):
+    """An FMI call failed; the message carries the FMU's own log lines."""
+
+    def __init__(self, message, instance="", log=()):
+        super().__init__(message)
+        self.instance = instance
+        self.log = list(log)
+
+
+@dataclass
+class LogRecord:
+    status: str
+    category: str
+    message: str
+
+
+@dataclass
+class FmuLog:
+    records: list = field(default_factory=list)
+    echo: bool = False
+
+    def __call__(self, env, instance, status, category, message):
+        rec = LogRecord(_STATUS[status] if 0 <= status < len(_STATUS) else str(status),
+                        (category or b"").decode("utf-8", "replace"),
+                        (message or b"").decode("utf-8", "replace"))
+        self.records.append(rec)
+        if self.echo:
+            print(f"[{rec.status}] {(instance or b'').decode()}: {rec.message}")
+
+    def problems(self):
+        return [r for r in self.records if r.status in ("WARNING", "DISCARD", "ERROR", "FATAL")]
+
+
+class Slave:
+    """One instance of a Co-Simulation FMU.
+
+    Parameters
+    ----------
+    path : str or Path
+        The .fmu file.
+    instance_name : str
+        Name passed to fmi2Instantiate.
+    start_values : dict
+        Name -> value, set before initialization (type from the model description).
+    tolerance : float or None
+        Relative tolerance for fmi2SetupExperiment.
+    start_time : float
+        Start time [s].
+    """
+
+    def __init__(self, path, instance_name: str, start_values=None, tolerance=None, start_time=0.0,
+                 echo_log=False):
+        self.path = Path(path)
+        self.instance_name = instance_name
+        self.md = read_model_description(str(self.path))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.log = FmuLog(echo=echo_log)
+        self._unzip = extract(str(self.path))
+        self._fmu = None
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self.log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(byref(self._callbacks))
+        except Exception:  # pragma: no cover - older fmpy
+            pass
+        try:
+            self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzip,
+                                  modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                  instanceName=instance_name)
+            self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+            self._call("fmi2SetupExperiment", self._fmu.setupExperiment, tolerance=tolerance, startTime=start_time)
+            self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+            if start_values:
+                self.set_values(start_values)
+            self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+        except BaseException:
+            self.free()
+            raise
+
+    # ---------------------------------------------------------- plumbing
+    def _call(self, what, fn, *args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except (FMICallException, Exception) as e:
+            msgs = [r.message for r in self.log.problems()]
+            detail = "; ".join(msgs[-3:]) if msgs else str(e)
+            raise FmuError(f"{self.instance_name}: {what} failed: {detail}", self.instance_name, msgs) from e
+
+    def vr(self, names):
+        try:
+            return [self.vars[n].valueReference for n in names]
+        except KeyError as e:
+            raise KeyError(f"{self.path.name} has no variable {e.args[0]!r}") from None
+
+    def set_values(self, values: dict) -> None:
+        """Set variables of any type by name."""
+        groups = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], []), "String": ([], [])}
+        for name, value in values.items():
+            if name not in self.vars:
+                raise KeyError(f"{self.path.name} has no variable {name!r}")
+            v = self.vars[name]
+            groups[v.type][0].append(v.valueReference)
+            groups[v.type][1].append(value)
+        f = self._fmu
+        for typ, setter in (("Real", f.setReal), ("Integer", f.setInteger),
+                            ("Boolean", f.setBoolean), ("String", f.setString)):
+            vrs, vals = groups[typ]
+            if vrs:
+                if typ == "Real":
+                    vals = [float(x) for x in vals]
+                elif typ == "Integer":
+                    vals = [int(x) for x in vals]
+                elif typ == "Boolean":
+                    vals = [bool(x) for x in vals]
+                else:
+                    vals = [str(x) for x in vals]
+                self._call(f"fmi2Set{typ}", setter, vrs, vals)
+
+    def set_real(self, vrs, values) -> None:
+        self._call("fmi2SetReal", self._fmu.setReal, vrs, values)
+
+    def get_real(self, vrs):
+        return self._call("fmi2GetReal", self._fmu.getReal, vrs)
+
+    def get_values(self, names):
+        out = {}
+        for n in names:
+            v = self.vars[n]
+            getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
+                      "Boolean": self._fmu.getBoolean, "String": self._fmu.getString}[v.type]
+            out[n] = self._call(f"fmi2Get{v.type}", getter, [v.valueReference])[0]
+        return out
+
+    def do_step(self, t: float, h: float) -> None:
+        self._call(f"fmi2DoStep(t = {t:.9g} s, h = {h:.3g} s)", self._fmu.doStep, t, h)
+
+    def get_state(self):
+        return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
+
+    def set_state(self, state) -> None:
+        self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+
+    def free_state(self, state) -> None:
+        self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
+
+    def free(self) -> None:
+        """Terminate and free the instance and its extracted files (idempotent)."""
+        f, self._fmu = self._fmu, None
+        if f is not None:
+            try:
+                f.terminate()
+            except Exception:
+                pass
+            try:
+                f.freeInstance()
+            except Exception:
+                pass
+        if self._unzip:
+            shutil.rmtree(self._unzip, ignore_errors=True)
+            self._unzip = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.free()

@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 from inpipe_model import (A33, ALPHA_OP, B33, EQUATIONS, TABLE_1, InputError, IntegrationError, ParameterError,
                           Parameters, Plant, SingularStateError, make_equations)
 from inpipe_model.integrator import phi1_apply, phi3_apply
+from _refsolve import held_input_reference
 from inpipe_model.kinematics import axial_position, axial_velocity, hits_wall_region, wall_points
 
 RNG = np.random.default_rng(20261214)
@@ -273,17 +274,6 @@ def test_phi_functions_against_series():
     np.testing.assert_allclose(phi3_apply(A, v), s3, rtol=1e-12, atol=1e-14)
 
 
-def _reference(model, y0, torques, h):
-    """Tight DOP853 solution of the same equations with the torques held per interval."""
-    y = np.array(y0, dtype=float)
-    out = [y.copy()]
-    for Tm, Ts in torques:
-        sol = solve_ivp(lambda t, v: model.rhs(v, Tm, Ts), (0, h), y, method="DOP853", rtol=1e-13, atol=1e-16)
-        y = sol.y[:, -1]
-        out.append(y.copy())
-    return np.array(out)
-
-
 @pytest.mark.parametrize("method", ["explicit", "exponential", "auto"])
 @pytest.mark.parametrize("rtol", [1e-6, 1e-9])
 def test_integrator_meets_tolerance(method, rtol):
@@ -291,7 +281,7 @@ def test_integrator_meets_tolerance(method, rtol):
     plant = Plant(params, equations="lagrange", rtol=rtol, method=method)
     Tm0, _ = plant.model.hold_torque(ALPHA_OP)
     torques = [(Tm0 + 1e-2 * math.sin(30 * k * 1e-3), 1e-4) for k in range(150)]
-    ref = _reference(plant.model, plant.y, torques, 1e-3)
+    ref = held_input_reference(plant.model, plant.y, torques, 1e-3)
     got = [list(plant.y)]
     for k, (Tm, Ts) in enumerate(torques):
         plant.step(k * 1e-3, 1e-3, Tm, Ts)
@@ -307,7 +297,7 @@ def test_eq33_is_integrated_to_round_off():
     # eq33 is linear in x: the exponential method is exact for the x part; z is checked by the reference.
     plant = Plant(TABLE_1, equations="eq33", rtol=1e-10, method="exponential")
     torques = [(1e-3 * math.cos(3 * k * 1e-3), -2e-5) for k in range(200)]
-    ref = _reference(plant.model, plant.y, torques, 1e-3)
+    ref = held_input_reference(plant.model, plant.y, torques, 1e-3)
     for k, (Tm, Ts) in enumerate(torques):
         plant.step(k * 1e-3, 1e-3, Tm, Ts)
     span = np.ptp(ref, axis=0)
@@ -319,7 +309,7 @@ def test_paper_stiff_oscillation_is_resolved():
     plant = Plant(TABLE_1, equations="paper", rtol=1e-10)
     Tm0, _ = plant.model.hold_torque(ALPHA_OP)
     torques = [(Tm0 + 1e-3, 0.0)] * 5
-    ref = _reference(plant.model, plant.y, torques, 1e-3)
+    ref = held_input_reference(plant.model, plant.y, torques, 1e-3)
     got = [list(plant.y)]
     for k, (Tm, Ts) in enumerate(torques):
         plant.step(k * 1e-3, 1e-3, Tm, Ts)

@@ -1,0 +1,25 @@
+"""Independent reference solutions for the tests: scipy's DOP853 at tight tolerance."""
+import numpy as np
+from scipy.integrate import solve_ivp
+
+
+def held_input_reference(model, y0, torques, h, rtol=1e-13, atol=1e-16):
+    """Solve the model's equations with each (T_m, T_s) held over one interval of length h.
+
+    Returns an array of shape (len(torques) + 1, 5): the state at every communication point.
+    """
+    y = np.array(y0, dtype=float)
+    out = [y.copy()]
+    for Tm, Ts in torques:
+        sol = solve_ivp(lambda t, v: model.rhs(v, Tm, Ts), (0.0, h), y, method="DOP853", rtol=rtol, atol=atol)
+        y = sol.y[:, -1]
+        out.append(y.copy())
+    return np.array(out)
+
+
+def span_error(got, ref):
+    """max |got - ref| per column divided by the column's span in ref."""
+    got = np.asarray(got)
+    ref = np.asarray(ref)
+    span = np.ptp(ref, axis=0)
+    return np.abs(got - ref).max(axis=0) / np.where(span > 0, span, 1.0)

@@ -255,19 +255,21 @@ class Eq33Equations(EquationSet):
         super().__init__(params, alpha_op)
         self.A = np.array(A, dtype=float)
         self.B = np.array(B, dtype=float)
-        self._Al = self.A.tolist()
-        self._Bl = self.B.tolist()
+        # flat coefficients for the scalar hot path
+        self._coef = tuple(self.A.ravel().tolist()) + tuple(self.B.ravel().tolist())
 
     def rhs(self, y, T_m, T_s):
-        A = self._Al
-        B = self._Bl
-        d = (y[0], y[1], y[2] - self.alpha_op, y[3])
-        out = [
-            A[i][0] * d[0] + A[i][1] * d[1] + A[i][2] * d[2] + A[i][3] * d[3] + B[i][0] * T_m + B[i][1] * T_s
-            for i in range(4)
-        ]
-        out.append(self.R * math.tan(y[2]) * y[1])
-        return tuple(out)
+        (a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33,
+         b00, b01, b10, b11, b20, b21, b30, b31) = self._coef
+        d0 = y[0]
+        d1 = y[1]
+        d2 = y[2] - self.alpha_op
+        d3 = y[3]
+        return (a00 * d0 + a01 * d1 + a02 * d2 + a03 * d3 + b00 * T_m + b01 * T_s,
+                a10 * d0 + a11 * d1 + a12 * d2 + a13 * d3 + b10 * T_m + b11 * T_s,
+                a20 * d0 + a21 * d1 + a22 * d2 + a23 * d3 + b20 * T_m + b21 * T_s,
+                a30 * d0 + a31 * d1 + a32 * d2 + a33 * d3 + b30 * T_m + b31 * T_s,
+                self.R * math.tan(y[2]) * d1)
 
     def jac(self, y, T_m, T_s):
         J = np.zeros((5, 5))

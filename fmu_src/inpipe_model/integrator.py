@@ -137,16 +137,19 @@ class Integrator:
 
     # ---------------------------------------------------------- methods
     def _dp5(self, f, y, h, k1):
-        r = range(len(y))
-        k2 = f([y[i] + h * _A21 * k1[i] for i in r])
-        k3 = f([y[i] + h * (_A31 * k1[i] + _A32 * k2[i]) for i in r])
-        k4 = f([y[i] + h * (_A41 * k1[i] + _A42 * k2[i] + _A43 * k3[i]) for i in r])
-        k5 = f([y[i] + h * (_A51 * k1[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i]) for i in r])
-        k6 = f([y[i] + h * (_A61 * k1[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i] + _A65 * k5[i]) for i in r])
-        y1 = [y[i] + h * (_B1 * k1[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i] + _B6 * k6[i]) for i in r]
+        k2 = f([a + h * _A21 * b1 for a, b1 in zip(y, k1)])
+        k3 = f([a + h * (_A31 * b1 + _A32 * b2) for a, b1, b2 in zip(y, k1, k2)])
+        k4 = f([a + h * (_A41 * b1 + _A42 * b2 + _A43 * b3) for a, b1, b2, b3 in zip(y, k1, k2, k3)])
+        k5 = f([a + h * (_A51 * b1 + _A52 * b2 + _A53 * b3 + _A54 * b4)
+                for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)])
+        k6 = f([a + h * (_A61 * b1 + _A62 * b2 + _A63 * b3 + _A64 * b4 + _A65 * b5)
+                for a, b1, b2, b3, b4, b5 in zip(y, k1, k2, k3, k4, k5)])
+        y1 = [a + h * (_B1 * b1 + _B3 * b3 + _B4 * b4 + _B5 * b5 + _B6 * b6)
+              for a, b1, b3, b4, b5, b6 in zip(y, k1, k3, k4, k5, k6)]
         k7 = f(y1)
         self.n_rhs += 6
-        e = [h * (_E1 * k1[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i] + _E7 * k7[i]) for i in r]
+        e = [h * (_E1 * b1 + _E3 * b3 + _E4 * b4 + _E5 * b5 + _E6 * b6 + _E7 * b7)
+             for b1, b3, b4, b5, b6, b7 in zip(k1, k3, k4, k5, k6, k7)]
         return y1, k7, e
 
     def _exprb32(self, f, jac, y, h, f0):

@@ -1,0 +1,153 @@
+"""Benchmark: plant FMU wall time per 1 ms communication step, beside a trivial FMU (the floor).
+
+For each equation set the script builds InPipePlant.fmu and a trivial pythonfmu
+FMU with the same variables, runs both under the same fmpy loop (set T_m, T_s;
+doStep; get the six outputs), alternating rounds so both see the same machine
+load, and prints the median time per step, the ratio to the floor and the error
+of the plant against a tight scipy reference (DOP853, rtol 1e-13) of the same
+equations with the same held torques.
+
+An open-loop segment is repeated from a saved FMU state (fmi2SetFMUstate, not
+timed), because "lagrange" with Table 1 leaves the operating point within
+~50 ms open loop.
+
+Usage: python scripts/bench_plant.py [--rounds 5] [--tolerance 1e-8 1e-10]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tests"))
+
+from _refsolve import held_input_reference, span_error  # noqa: E402
+from inpipe.build import build_fmu  # noqa: E402
+from inpipe.fmi_host import Slave  # noqa: E402
+from inpipe_model import ALPHA_OP, TABLE_1, Parameters, make_equations  # noqa: E402
+
+OUTS = ["phi", "phi_dot", "alpha", "alpha_dot", "z", "z_dot"]
+
+FLOOR_SRC = textwrap.dedent('''
+    from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Real, Integer, String
+
+    class FloorPlant(Fmi2Slave):
+        """Same variables as InPipePlant; doStep does one multiply-add."""
+
+        def __init__(self, **kw):
+            super().__init__(**kw)
+            for n in ("T_m", "T_s"):
+                setattr(self, n, 0.0)
+                self.register_variable(Real(n, causality=Fmi2Causality.input))
+            for n in ("phi", "phi_dot", "alpha", "alpha_dot", "z", "z_dot", "E_mech"):
+                setattr(self, n, 0.0)
+                self.register_variable(Real(n, causality=Fmi2Causality.output))
+            for n in PARAMS:
+                setattr(self, n, 1.0)
+                self.register_variable(Real(n, causality=Fmi2Causality.parameter,
+                                            variability=Fmi2Variability.fixed))
+            self.n_wheels = 3
+            self.register_variable(Integer("n_wheels", causality=Fmi2Causality.parameter,
+                                           variability=Fmi2Variability.fixed))
+            self.equations = "lagrange"
+            self.register_variable(String("equations", causality=Fmi2Causality.parameter,
+                                          variability=Fmi2Variability.fixed))
+
+        def do_step(self, t, h):
+            self.phi_dot += h * self.T_m
+            self.phi += h * self.phi_dot
+            return True
+
+    PARAMS = ("m_wheel", "M_hull", "M_motor", "r_wheel", "b_leg", "F_N", "mu", "I_B", "I_wz", "I_wx", "g",
+              "I_wheel", "phi_0", "phi_dot_0", "alpha_0", "alpha_dot_0", "z_0", "alpha_op", "alpha_max")
+''')
+
+
+def build_floor(out: Path) -> Path:
+    from pythonfmu.builder import FmuBuilder
+
+    src = out / "floor_src"
+    src.mkdir(parents=True, exist_ok=True)
+    (src / "FloorPlant.py").write_text(FLOOR_SRC)
+    return Path(FmuBuilder.build_FMU(src / "FloorPlant.py", dest=out, canGetAndSetFMUstate=True))
+
+
+CASES = [
+    # (label, start values, params, torque profile, steps per segment)
+    ("lagrange", {"equations": "lagrange"}, TABLE_1,
+     lambda k, m: (m.hold_torque(ALPHA_OP)[0] + 1e-3 * math.sin(2 * math.pi * 20 * k * 1e-3), 1e-10), 40),
+    ("eq33", {"equations": "eq33"}, TABLE_1,
+     lambda k, m: (1e-3 * math.sin(5 * k * 1e-3), 1e-5 * math.cos(3 * k * 1e-3)), 400),
+    ("paper (Table 1)", {"equations": "paper"}, TABLE_1,
+     lambda k, m: (m.hold_torque(ALPHA_OP)[0] + 1e-3, 0.0), 5),
+    ("paper (I_wheel=1e-4)", {"equations": "paper", "I_wheel": 1e-4}, Parameters(I_wheel=1e-4),
+     lambda k, m: (m.hold_torque(ALPHA_OP)[0] + 1e-3 * math.cos(40 * k * 1e-3), 1e-6), 60),
+]
+
+
+def time_segment(slave, torques, reps):
+    """Median wall time per step over ``reps`` repetitions of the segment, and the last trajectory."""
+    vin, vout = slave.vr(["T_m", "T_s"]), slave.vr(OUTS)
+    state = slave.get_state()
+    per_step = []
+    rows = None
+    for _ in range(reps):
+        slave.set_state(state)
+        rows = [slave.get_real(vout)]
+        t0 = time.perf_counter()
+        for k, (Tm, Ts) in enumerate(torques):
+            slave.set_real(vin, [Tm, Ts])
+            slave.do_step(k * 1e-3, 1e-3)
+            rows.append(slave.get_real(vout))
+        per_step.append((time.perf_counter() - t0) / len(torques))
+    slave.set_state(state)  # leave the instance where it started, for the next round
+    slave.free_state(state)
+    return statistics.median(per_step), np.array(rows)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=5, help="alternating floor/plant rounds per case")
+    ap.add_argument("--tolerance", type=float, nargs="+", default=[1e-8, 1e-10])
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        plant_fmu = build_fmu("InPipePlant", tmp)
+        floor_fmu = build_floor(tmp)
+        print(f"{'equations':<22} {'tol':>7} {'floor us/step':>14} {'plant us/step':>14} {'ratio':>7} "
+              f"{'substeps/step':>13} {'max err/span':>13}")
+        for label, start, params, profile, n in CASES:
+            model = make_equations(start["equations"], params)
+            torques = [profile(k, model) for k in range(n)]
+            ref = held_input_reference(model, [0, 0, ALPHA_OP, 0, 0], torques, 1e-3)
+            reps = max(1, min(50, 4000 // n)) if not label.startswith("paper (Table") else 2
+            for tol in args.tolerance:
+                floor_t, plant_t = [], []
+                with Slave(floor_fmu, "floor") as fl, Slave(plant_fmu, "plant", start_values=start,
+                                                           tolerance=tol) as pl:
+                    for _ in range(args.rounds):
+                        floor_t.append(time_segment(fl, torques, reps)[0])
+                        t, rows = time_segment(pl, torques, reps)
+                        plant_t.append(t)
+                f, p = statistics.median(floor_t), statistics.median(plant_t)
+                err = span_error(rows[:, :5], ref)
+                # substeps from a pure-model run of the same segment (the FMU does not expose counters)
+                from inpipe_model import Plant
+                pm = Plant(params, equations=start["equations"], rtol=tol)
+                for k, (Tm, Ts) in enumerate(torques):
+                    pm.step(k * 1e-3, 1e-3, Tm, Ts)
+                subs = pm.integrator.n_accepted / n
+                print(f"{label:<22} {tol:>7.0e} {f * 1e6:>14.1f} {p * 1e6:>14.1f} {p / f:>7.2f} "
+                      f"{subs:>13.1f} {err.max():>13.2e}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

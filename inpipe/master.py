@@ -1,0 +1,224 @@
+"""The co-simulation master: one plant FMU and one controller FMU coupled by fmpy.
+
+The two FMUs are coupled only through the names of shared/INTERFACE.md, so any
+FMU with that interface can stand in for either (their paths are arguments).
+
+Coupling order (the default, ``coupling="gauss-seidel"``), at t_k = t0 + k h
+with an integer step counter k:
+
+1. read the plant outputs y_k = (phi, phi_dot, alpha, alpha_dot) at t_k;
+2. set them as the controller inputs and step the controller over [t_k, t_k + h]:
+   it samples its inputs at t_k and outputs u_k, held over the step;
+3. read u_k = (T_m, T_s), add the disturbance d(t_k) if any, set it as the plant
+   inputs and step the plant over [t_k, t_k + h] with u_k held.
+
+This is exactly the sampled-data loop u_k = law(x(t_k)) with a zero-order
+hold. With ``coupling="jacobi"`` both FMUs are stepped with the values
+exchanged at t_k, so the plant sees the controller output of the previous
+step: u_{k-1} over [t_k, t_k + h] (a one-step delay; at k = 0 the controller's
+output after initialization).
+
+Results: row k holds t_k, the plant outputs at t_k, the torques held over
+[t_k, t_{k+1}) (the last row repeats the last torque) and every other output of
+the controller. If an FMU fails mid-run the rows up to the failure are kept
+(and written, if a CSV path is given) and the result carries the FMU's message.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from .fmi_host import FmuError, Slave
+
+PLANT_OUTPUTS = ("phi", "phi_dot", "alpha", "alpha_dot", "z", "z_dot")
+STATE = ("phi", "phi_dot", "alpha", "alpha_dot")
+TORQUES = ("T_m", "T_s")
+
+
+@dataclass
+class CosimResult:
+    """Results of one co-simulation.
+
+    Attributes
+    ----------
+    names : list of str
+        Column names, ``"time"`` first.
+    data : ndarray
+        One row per communication point, shape (n_rows, len(names)).
+    ok : bool
+        False if an FMU failed; ``message`` then holds its own message.
+    message : str
+    wall_time : float
+        Seconds spent in the loop [s].
+    """
+
+    names: list
+    data: np.ndarray
+    ok: bool = True
+    message: str = ""
+    wall_time: float = 0.0
+    meta: dict = field(default_factory=dict)
+
+    def __getitem__(self, name) -> np.ndarray:
+        return self.data[:, self.names.index(name)]
+
+    @property
+    def time(self) -> np.ndarray:
+        return self["time"]
+
+    def write_csv(self, path) -> Path:
+        """fmpy-style CSV: a header line with the names (time first), then one row per point."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(self.names)
+            for row in self.data:
+                w.writerow([repr(float(v)) for v in row])
+        return path
+
+
+def read_csv(path) -> CosimResult:
+    """Read a CSV written by :meth:`CosimResult.write_csv`."""
+    with open(path, newline="") as f:
+        r = csv.reader(f)
+        names = next(r)
+        rows = [[float(v) for v in row] for row in r]
+    return CosimResult(names=names, data=np.array(rows).reshape(-1, len(names)))
+
+
+def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t0: float = 0.0,
+               plant_start: Optional[dict] = None, controller_start: Optional[dict] = None,
+               tolerance: Optional[float] = 1e-8, disturbance: Optional[Callable] = None,
+               coupling: str = "gauss-seidel", csv_path=None, progress: bool = False,
+               plant_outputs=PLANT_OUTPUTS) -> CosimResult:
+    """Run the closed loop from t0 to t_end with a fixed communication step.
+
+    Parameters
+    ----------
+    plant_fmu, controller_fmu : str or Path
+        FMUs with the interface of shared/INTERFACE.md.
+    t_end, step, t0 : float
+        Stop time, communication step size and start time [s]; the number of
+        steps is round((t_end - t0) / step).
+    plant_start, controller_start : dict
+        Start values (parameters) by name.
+    tolerance : float or None
+        Relative tolerance passed to both FMUs in fmi2SetupExperiment.
+    disturbance : callable or None
+        ``d(t) -> (dT_m, dT_s)`` [N.m] added to the controller's torques at t_k.
+    coupling : {"gauss-seidel", "jacobi"}
+        See the module docstring.
+    csv_path : path or None
+        Where to write the results (also written when an FMU fails).
+    progress : bool
+        Show a progress bar (tqdm).
+
+    Returns
+    -------
+    CosimResult
+    """
+    if coupling not in ("gauss-seidel", "jacobi"):
+        raise ValueError(f"coupling = {coupling!r}: expected 'gauss-seidel' or 'jacobi'")
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step = {step!r} s: expected a finite value > 0")
+    n_steps = int(round((t_end - t0) / step))
+    if n_steps < 1:
+        raise ValueError(f"t_end = {t_end!r} s: expected t_end > t0 + step / 2 (t0 = {t0}, step = {step})")
+    plant = controller = None
+    rows = []
+    ok, message = True, ""
+    extra = []
+    t_loop = time.perf_counter()
+    try:
+        plant = Slave(plant_fmu, "plant", start_values=plant_start, tolerance=tolerance, start_time=t0)
+        controller = _controller_after_plant(controller_fmu, plant, controller_start, tolerance, t0)
+        extra = [v.name for v in controller.md.modelVariables
+                 if v.causality == "output" and v.name not in TORQUES]
+        names = ["time", *plant_outputs, *TORQUES, *(f"d_{n}" for n in TORQUES)] + [
+            f"controller.{n}" for n in extra]
+        p_out = plant.vr(plant_outputs)
+        p_in = plant.vr(TORQUES)
+        c_in = controller.vr(STATE)
+        c_tq = controller.vr(TORQUES)
+        c_ex = controller.vr(extra)
+        pf, cf = plant._fmu, controller._fmu  # hot loop: fmpy calls directly, errors mapped below
+        n_state = len(STATE)
+        bar = _progress(n_steps) if progress else None
+        y = pf.getReal(p_out)
+        u = cf.getReal(c_tq)
+        k = 0
+        try:
+            for k in range(n_steps):
+                t = t0 + k * step
+                if coupling == "gauss-seidel":
+                    cf.setReal(c_in, y[:n_state])
+                    cf.doStep(t, step)
+                    u = cf.getReal(c_tq)
+                    ex = cf.getReal(c_ex) if c_ex else []
+                    d = disturbance(t) if disturbance is not None else (0.0, 0.0)
+                    pf.setReal(p_in, [u[0] + d[0], u[1] + d[1]])
+                    rows.append([t, *y, *u, *d, *ex])
+                    pf.doStep(t, step)
+                else:
+                    d = disturbance(t) if disturbance is not None else (0.0, 0.0)
+                    ex = cf.getReal(c_ex) if c_ex else []
+                    pf.setReal(p_in, [u[0] + d[0], u[1] + d[1]])
+                    cf.setReal(c_in, y[:n_state])
+                    rows.append([t, *y, *u, *d, *ex])
+                    pf.doStep(t, step)
+                    cf.doStep(t, step)
+                    u = cf.getReal(c_tq)
+                y = pf.getReal(p_out)
+                if bar is not None and k % 1000 == 999:
+                    bar.update(1000)
+            t = t0 + n_steps * step
+            ex = cf.getReal(c_ex) if c_ex else []
+            rows.append([t, *y, *u, 0.0, 0.0, *ex])
+        except Exception as e:  # an FMU call failed: keep what was computed
+            msgs = [r.message for r in plant.log.problems()] + [r.message for r in controller.log.problems()]
+            ok = False
+            message = f"t = {t0 + k * step:.9g} s: " + ("; ".join(msgs[-3:]) if msgs else str(e))
+        finally:
+            if bar is not None:
+                bar.close()
+    except FmuError as e:
+        ok, message = False, str(e)
+        names = ["time", *plant_outputs, *TORQUES, *(f"d_{n}" for n in TORQUES)]
+    finally:
+        for s in (controller, plant):
+            if s is not None:
+                s.free()
+    wall = time.perf_counter() - t_loop
+    data = np.array(rows, dtype=float).reshape(-1, len(names))
+    res = CosimResult(names=names, data=data, ok=ok, message=message, wall_time=wall,
+                      meta={"step": step, "t0": t0, "t_end": t_end, "coupling": coupling,
+                            "plant_fmu": str(plant_fmu), "controller_fmu": str(controller_fmu)})
+    if csv_path is not None:
+        res.write_csv(csv_path)
+    return res
+
+
+def _controller_after_plant(controller_fmu, plant, controller_start, tolerance, t0):
+    """Instantiate the controller with the plant's initial outputs as its inputs.
+
+    The controller's outputs are then valid at t0 (computed on leaving initialization
+    from the initial measurement).
+    """
+    y0 = plant.get_values(STATE)
+    start = dict(controller_start or {})
+    for n in STATE:
+        start.setdefault(n, y0[n])
+    return Slave(controller_fmu, "controller", start_values=start, tolerance=tolerance, start_time=t0)
+
+
+def _progress(total):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", unit_scale=True, mininterval=0.5, leave=False)

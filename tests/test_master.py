@@ -1,0 +1,82 @@
+"""The co-simulation master: coupling, CSV, failure handling (with test-double controllers)."""
+import math
+
+import numpy as np
+import pytest
+
+from doubles import build_constant_controller
+from inpipe.master import cosimulate, read_csv
+from inpipe_model import ALPHA_OP, Plant, TABLE_1, make_equations
+
+
+@pytest.fixture(scope="module")
+def constant(tmp_path_factory):
+    return build_constant_controller(tmp_path_factory.mktemp("ctl"))
+
+
+TM_LAGRANGE = make_equations("lagrange", TABLE_1).hold_torque(ALPHA_OP)[0]
+# lagrange, hold torque on phi and a steering torque with no feedback: alpha_ddot = 1e-6 / (3 * 2e-8)
+# = 16.7 rad/s^2 tilts alpha, gravity then turns phi back and the centrifugal term runs alpha to 90 deg
+STEERING_PUSH = {"T_m_value": TM_LAGRANGE, "T_s_value": 1e-6}
+HOLD_EQ33 = {"T_m_value": 1e-3, "T_s_value": 0.0}  # eq33 hold torque is 0 (Eq. 33 has no offset)
+
+
+def test_failure_mid_run_keeps_partial_results(plant_fmu, constant, tmp_path):
+    csv = tmp_path / "run.csv"
+    res = cosimulate(plant_fmu, constant, t_end=2.0, step=1e-3, plant_start={"equations": "lagrange"},
+                     controller_start=STEERING_PUSH, csv_path=csv)
+    assert not res.ok
+    assert "alpha_max" in res.message and "t = " in res.message  # the plant FMU's own message
+    back = read_csv(csv)
+    assert back.names[0] == "time" and {"phi", "alpha", "T_m", "T_s", "z"} <= set(back.names)
+    n = back.data.shape[0]
+    assert np.all(np.isfinite(back.data))
+    assert np.all(np.diff(back["time"]) > 0)
+    # the same run of the pure model fails in the same step: rows 0..k_fail are kept (row k holds the
+    # state at t_k and the torque applied from t_k), nothing after it
+    from inpipe_model import SingularStateError
+
+    p = Plant(TABLE_1, equations="lagrange")
+    states = []
+    with pytest.raises(SingularStateError):
+        for k in range(2000):
+            states.append(list(p.y))
+            p.step(k * 1e-3, 1e-3, TM_LAGRANGE, 1e-6)
+    k_fail = len(states) - 1
+    assert 5 < k_fail < 2000 and n == k_fail + 1
+    assert back["time"][-1] == pytest.approx(k_fail * 1e-3)
+    assert back["alpha"][-1] == pytest.approx(states[-1][2], rel=1e-12)
+
+
+def test_results_have_every_interface_variable_and_integer_time(plant_fmu, constant):
+    res = cosimulate(plant_fmu, constant, t_end=0.5, step=1e-3, plant_start={"equations": "eq33"},
+                     controller_start=HOLD_EQ33)
+    assert res.ok, res.message
+    assert res.names[:9] == ["time", "phi", "phi_dot", "alpha", "alpha_dot", "z", "z_dot", "T_m", "T_s"]
+    t = res.time
+    assert t.size == 501 and t[-1] == 0.5 and np.array_equal(t, np.arange(501) * 1e-3)  # t = k h, no drift
+    # open loop with a constant torque equals the pure plant run
+    Tm = 1e-3
+    p = Plant(TABLE_1, equations="eq33")
+    for k in range(500):
+        p.step(k * 1e-3, 1e-3, Tm, 0.0)
+    assert res["phi"][-1] == pytest.approx(p.y[0], rel=1e-12)
+
+
+def test_disturbance_is_added_and_recorded(plant_fmu, constant):
+    res = cosimulate(plant_fmu, constant, t_end=0.1, step=1e-3, plant_start={"equations": "eq33"},
+                     controller_start=HOLD_EQ33, disturbance=lambda t: (math.sin(t), 0.0))
+    assert res.ok
+    np.testing.assert_allclose(res["d_T_m"][:-1], np.sin(res.time[:-1]), rtol=0, atol=0)
+
+
+def test_bad_arguments(plant_fmu, constant):
+    with pytest.raises(ValueError, match="coupling"):
+        cosimulate(plant_fmu, constant, t_end=1.0, coupling="parallel")
+    with pytest.raises(ValueError, match="step = 0"):
+        cosimulate(plant_fmu, constant, t_end=1.0, step=0.0)
+
+
+def test_failure_at_initialization_is_reported(plant_fmu, constant):
+    res = cosimulate(plant_fmu, constant, t_end=0.1, plant_start={"mu": -1.0})
+    assert not res.ok and "mu = -1" in res.message and res.data.shape[0] == 0

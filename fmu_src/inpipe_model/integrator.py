@@ -40,6 +40,12 @@ _E1, _E3, _E4, _E5, _E6, _E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 3392
 
 DEFAULT_RTOL = 1e-8
 
+#: Largest 1-norm of h J handed to expm. Beyond it scipy's scaling and squaring
+#: needs many squarings and, when the step would amplify by e^(|h J|), runs into
+#: overflow and subnormal arithmetic (milliseconds per call); the step is
+#: shortened instead. With Table 1 and h = 1 ms, |h J| is about 4e4.
+EXPM_NORM_MAX = 1e5
+
 
 class IntegrationError(RuntimeError):
     """The integrator could not complete a communication step."""
@@ -92,7 +98,7 @@ class Integrator:
     """
 
     def __init__(self, rtol=DEFAULT_RTOL, atol_scale=1e-3, alpha_max=math.radians(89.0),
-                 max_substeps=200_000, switch_substeps=12, retry_after=200, method="auto"):
+                 max_substeps=20_000, switch_substeps=12, retry_after=200, method="auto"):
         if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and 0 < rtol < 1):
             raise ValueError(f"tolerance = {rtol!r}: expected 0 < tolerance < 1")
         if method not in ("auto", "explicit", "exponential"):
@@ -160,6 +166,9 @@ class Integrator:
         F0 = np.asarray(f0, dtype=float)
         if not (np.all(np.isfinite(hJ)) and np.all(np.isfinite(F0))):
             return None, None, None
+        norm = float(np.abs(hJ).sum(axis=0).max())
+        if norm > EXPM_NORM_MAX:
+            return None, None, 0.5 * EXPM_NORM_MAX / norm  # shorten the step, do not call expm
         U2 = yv + phi1_apply(hJ, h * F0)
         FU = np.asarray(f(U2.tolist()), dtype=float)
         self.n_rhs += 1
@@ -231,6 +240,7 @@ class Integrator:
             else:
                 y1, k7, e = self._exprb32(f, jac, y, h, k1)
                 q = 3.0
+            shrink = e if y1 is None and e is not None else None
             err = math.inf if y1 is None else self._err_norm(y, y1, e)
             if err <= 1.0:
                 # accepted
@@ -261,10 +271,15 @@ class Integrator:
                     h = t_end - t
             else:
                 self.n_rejected += 1
-                fac = 0.2 if not math.isfinite(err) else min(1.0, max(0.2, 0.9 * err ** (-1.0 / q)))
+                if shrink is not None:
+                    fac = shrink
+                elif not math.isfinite(err):
+                    fac = 0.2
+                else:
+                    fac = min(1.0, max(0.2, 0.9 * err ** (-1.0 / q)))
                 h = h * fac
                 if h < h_min:
-                    if y1 is None or not math.isfinite(err):
+                    if shrink is None and (y1 is None or not math.isfinite(err)):
                         raise SingularStateError(
                             f"the right-hand side is not finite near t = {t:.9g} s "
                             f"(alpha = {y[2]:.6g} rad): the state is singular",

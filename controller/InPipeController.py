@@ -1,0 +1,246 @@
+"""pythonfmu slave of the controller: a thin adapter around inpipe_control.ControllerCore.
+
+The build step (``inpipe build``) copies this file and the packages it imports
+into the FMU under names unique to the build, so that several FMUs (or another
+version of this project) can share one Python interpreter.
+
+Timing: the inputs are sampled at the start of a doStep whose time is a
+sample instant t0 + k sample_period; the torque computed from them is the
+output right after that doStep and is held until the next sample. Stepping
+the controller first (Gauss-Seidel) gives the sampled-data loop exactly;
+Jacobi coupling delays the torque by one communication step (see
+inpipe_control.law). The outputs therefore do not depend directly on the
+inputs at the same communication point: ModelStructure declares no output
+dependencies (no direct feedthrough, no algebraic loop).
+"""
+import math
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.default_experiment import DefaultExperiment
+
+from inpipe_control import ConfigError, ControllerConfig, ControllerCore, DesignError, SampleError
+from inpipe_control import OBSERVER_POLES, POLES_EQ34, Q_EQ38, R_EQ38
+from inpipe_fmi import Var, finish_model_description, log_error, log_warning, register_all
+from inpipe_model import ALPHA_OP, PARAMETER_INFO, TABLE_1, ParameterError, Parameters
+
+_T1 = TABLE_1.as_dict()
+_STATE = (("phi", "rad", "x1: hull rotation angle"), ("phi_dot", "rad/s", "x2: hull rotation rate"),
+          ("alpha", "rad", "x3: wheel (steering) angle"), ("alpha_dot", "rad/s", "x4: wheel angle rate"))
+_X0 = {"phi": 0.0, "phi_dot": 0.0, "alpha": ALPHA_OP, "alpha_dot": 0.0}
+#: units of the gain entries: K_i1, K_i3 act on angles, K_i2, K_i4 on rates
+_K_UNITS = ("N.m/rad", "N.m.s/rad", "N.m/rad", "N.m.s/rad")
+#: base units of the units this adapter adds to those inpipe_fmi knows
+_EXTRA_BASE_UNITS = {"N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+                     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}}
+
+VARIABLES = tuple(
+    Var(n, "Real", "input", _X0[n], u, f"measured {d}, sampled at each sample instant") for n, u, d in _STATE
+) + tuple(
+    Var(f"{n}_ref", "Real", "input", _X0[n] if n == "alpha" else 0.0, u,
+        f"external reference for {n} (reference = 'external')") for n, u, _ in _STATE
+) + (
+    Var("phi_ddot_ref", "Real", "input", 0.0, "rad/s2",
+        "external reference acceleration of phi (reference = 'external', law = 'feedforward' only)"),
+    Var("alpha_ddot_ref", "Real", "input", 0.0, "rad/s2",
+        "external reference acceleration of alpha (reference = 'external', law = 'feedforward' only)"),
+    Var("T_m", "Real", "output", 0.0, "N.m", "main motor torque u_k, held until the next sample"),
+    Var("T_s", "Real", "output", 0.0, "N.m", "steering motor torque u_k, held until the next sample"),
+) + tuple(
+    Var(f"{n}_d", "Real", "output", _X0[n], u, f"reference for {n} used at the last sample") for n, u, _ in _STATE
+) + tuple(
+    Var(f"{n}_hat", "Real", "output", _X0[n], u,
+        f"{n} used by the law at the last sample (observer estimate, or the measurement)") for n, u, _ in _STATE
+) + (
+    Var("law", "String", "parameter", "lqr", None, "'lqr' (Eq. 27-30), 'pole_placement' (Eq. 34-36) or "
+        "'feedforward' (computed torque along the reference, no feedback: Fig. 13's baseline)"),
+    Var("design", "String", "parameter", "continuous", None,
+        "'continuous' (gains of the continuous model, as in the paper) or 'discrete' (gains for the "
+        "zero-order-hold model at sample_period)"),
+    Var("gains", "String", "parameter", "designed", None,
+        "'designed' (computed), 'printed' (Eq. 35 for pole placement, Eq. 37 for LQR) or 'table2' (Table 2)"),
+) + tuple(
+    Var(f"Q_{i}{i}", "Real", "parameter", Q_EQ38[i - 1], None, f"LQR state weight Q_{i}{i} (Eq. 38)")
+    for i in range(1, 5)
+) + tuple(
+    Var(f"R_{i}{i}", "Real", "parameter", R_EQ38[i - 1], None, f"LQR input weight R_{i}{i} (Eq. 38)")
+    for i in range(1, 3)
+) + tuple(
+    Var(f"pole_{i}", "Real", "parameter", POLES_EQ34[i - 1], "1/s", f"desired pole {i} (Eq. 34)")
+    for i in range(1, 5)
+) + (
+    Var("sample_period", "Real", "parameter", 1e-3, "s",
+        "controller period; communication steps must not exceed it"),
+    Var("reference", "String", "parameter", "ramp", None,
+        "'ramp' (Eq. 41-42: phi_ref = phi_ref_0 + phi_slope t, alpha_ref = alpha_ref_0 + alpha_slope t, "
+        "t from the start time) or 'external' (inputs phi_ref, phi_dot_ref, alpha_ref, alpha_dot_ref)"),
+    Var("phi_slope", "Real", "parameter", 0.05, "rad/s", "ramp slope of phi_ref (Eq. 41)"),
+    Var("alpha_slope", "Real", "parameter", 0.005, "rad/s", "ramp slope of alpha_ref (Eq. 42)"),
+    Var("phi_ref_0", "Real", "parameter", 0.0, "rad", "ramp phi_ref at the start time"),
+    Var("alpha_ref_0", "Real", "parameter", ALPHA_OP, "rad",
+        "ramp alpha_ref at the start time: alpha_op (5 deg) reads Eq. 42 as a deviation from the operating "
+        "point, as Fig. 13 does (x3d = 0.005 t + 5 pi/180); 0 is the literal reading"),
+    Var("ramp_rates", "String", "parameter", "slopes", None,
+        "rate references of the ramp: 'slopes' (phi_dot_ref = phi_slope, alpha_dot_ref = alpha_slope) or 'zero'"),
+    Var("T_m_max", "Real", "parameter", math.inf, "N.m", "|T_m| limit; inf switches saturation off"),
+    Var("T_s_max", "Real", "parameter", math.inf, "N.m", "|T_s| limit; inf switches saturation off"),
+    Var("observer", "Boolean", "parameter", False, None,
+        "estimate the rates from y = (phi, alpha) (Eq. 21) with a discrete Luenberger observer"),
+) + tuple(
+    Var(f"observer_pole_{i}", "Real", "parameter", OBSERVER_POLES[i - 1], "1/s",
+        f"observer pole {i}, mapped to exp(p sample_period); default 4 x Eq. 34") for i in range(1, 5)
+) + (
+    Var("equations", "String", "parameter", "eq33", None,
+        "model the gains are designed on: 'paper' (Eq. 15-17), 'lagrange', 'eq33' (Eq. 33)"),
+    Var("alpha_op", "Real", "parameter", ALPHA_OP, "rad", "operating point x_op = (0, 0, alpha_op, 0) (5 deg)"),
+) + tuple(
+    Var(name, "Integer" if name == "n_wheels" else "Real", "parameter", _T1[name],
+        None if unit == "1" else unit, f"Table 1: {meaning} ({symbol})")
+    for name, symbol, unit, meaning in PARAMETER_INFO
+) + tuple(
+    Var(f"K_{i}{j}", "Real", "calculatedParameter", 0.0, _K_UNITS[j - 1],
+        f"gain in use, u = u_op - K (x - x_ref): row {i}, column {j}")
+    for i in (1, 2) for j in range(1, 5)
+) + (
+    Var("T_m_op", "Real", "calculatedParameter", 0.0, "N.m", "u_op: hold torque T_m at x_op"),
+    Var("T_s_op", "Real", "calculatedParameter", 0.0, "N.m", "u_op: hold torque T_s at x_op"),
+    Var("rho_sampled", "Real", "calculatedParameter", 0.0, None,
+        "max |eig(Ad - Bd K)| of the linear loop sampled at sample_period; < 1 is stable"),
+)
+
+_CONTROL_PARAMS = ("law", "design", "gains", "sample_period", "reference", "phi_slope", "alpha_slope",
+                   "phi_ref_0", "alpha_ref_0", "ramp_rates", "T_m_max", "T_s_max", "observer",
+                   "equations", "alpha_op")
+
+
+class InPipeController(Fmi2Slave):
+    """Sampled state-feedback controller of the screw in-pipe robot (paper Sec. 3-4)."""
+
+    author = "inpipe project"
+    description = (
+        "Sampled LQR / pole-placement / feedforward controller of the screw in-pipe inspection robot of "
+        "'Optimal Control of Screw In-pipe Inspection Robot with Controllable Pitch Rate'. "
+        "u = u_op - K (x - x_ref), sampled every sample_period at t0 + k sample_period and held (zero-order "
+        "hold); the outputs after doStep(t_k) are computed from the inputs at t_k (step it before the plant: "
+        "Gauss-Seidel gives the sampled-data loop exactly, Jacobi one step of delay). Reference: the ramp of "
+        "Eq. 41-42 (parameters phi_slope, alpha_slope, phi_ref_0, alpha_ref_0, ramp_rates) or the external "
+        "inputs phi_ref, phi_dot_ref, alpha_ref, alpha_dot_ref (reference = 'external').")
+    version = "0.1.0"
+    license = "MIT"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        register_all(self, VARIABLES)
+        self._t0 = 0.0
+        self._core = None
+
+    # ------------------------------------------------------------ XML
+    def to_xml(self, model_options=dict()):
+        root = finish_model_description(super().to_xml(model_options), VARIABLES)
+        for real in root.iter("Real"):  # XML Schema spells infinities INF / -INF
+            start = real.get("start")
+            if start in ("inf", "-inf"):
+                real.set("start", start.upper())
+        for unit in root.iter("Unit"):
+            exps = _EXTRA_BASE_UNITS.get(unit.get("name"))
+            if exps and unit.find("BaseUnit") is None:
+                unit.append(unit.makeelement("BaseUnit", {k: str(e) for k, e in exps.items()}))
+        return root
+
+    # ------------------------------------------------------ lifecycle
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t0 = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            core = ControllerCore(self._config(), t0=self._t0)
+        except (ConfigError, DesignError, ParameterError, ValueError, TypeError) as e:
+            log_error(self, f"invalid parameter: {e}")
+            raise
+        try:
+            u, x_hat, x_ref = core.evaluate(self._t0, *self._measured(), ext_ref=self._ext_ref())
+        except SampleError as e:
+            log_error(self, f"invalid input at the start time: {e}")
+            raise
+        self._core = core
+        for i in range(2):
+            for j in range(4):
+                setattr(self, f"K_{i + 1}{j + 1}", float(core.K[i, j]))
+        self.T_m_op, self.T_s_op = (float(v) for v in core.u_op)
+        self.rho_sampled = core.sampled_spectral_radius
+        if not self.rho_sampled < 1.0:
+            log_warning(self, f"the linear loop sampled at sample_period = {core.sample_period:.9g} s is unstable: "
+                              f"max |eig(Ad - Bd K)| = {self.rho_sampled:.6g} >= 1 (law = {self.law!r}, "
+                              f"design = {self.design!r}, equations = {self.equations!r}); "
+                              "design = 'discrete' designs for the sampled loop")
+        self._publish(u, x_hat, x_ref)  # outputs valid at t = start (no sample taken yet)
+
+    def do_step(self, current_time, step_size):
+        core = self._core
+        if core is None:
+            log_error(self, "doStep before a successful initialization")
+            return False
+        h = float(step_size)
+        if not (math.isfinite(h) and h > 0.0):
+            log_error(self, f"communication step size = {step_size!r} s at t = {current_time:.9g} s: "
+                            "expected a finite value > 0")
+            return False
+        if h > core.sample_period * (1.0 + 1e-9):
+            log_error(self, f"communication step size = {h:.9g} s at t = {current_time:.9g} s exceeds "
+                            f"sample_period = {core.sample_period:.9g} s: a sample would be skipped; "
+                            "expected step size <= sample_period")
+            return False
+        t_last = core.last_sample_time
+        if t_last is not None and current_time < t_last - 1e-9 * core.sample_period:
+            log_error(self, f"doStep at t = {current_time:.9g} s is before the last sample at t = {t_last:.9g} s: "
+                            "restore an FMU state (fmi2SetFMUstate) to go back in time")
+            return False
+        if core.due(current_time):
+            try:
+                core.sample(current_time, *self._measured(), ext_ref=self._ext_ref())
+            except SampleError as e:
+                log_error(self, f"sample at t = {current_time:.9g} s refused: {e}")
+                return False
+            self._publish(core.u, core.x_hat, core.x_ref)
+        return True
+
+    # ---------------------------------------------------------- state
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["_core"] = None if self._core is None else self._core.get_state()
+        state["_t0"] = self._t0
+        return state
+
+    def _set_fmu_state(self, state):
+        state = dict(state)
+        core_state = state.pop("_core", None)
+        super()._set_fmu_state(state)
+        if core_state is not None and self._core is not None:
+            self._core.set_state(core_state)
+
+    # -------------------------------------------------------- helpers
+    def _config(self) -> ControllerConfig:
+        params = Parameters(**{name: getattr(self, name) for name, *_ in PARAMETER_INFO})
+        kw = {name: getattr(self, name) for name in _CONTROL_PARAMS}
+        kw["observer"] = bool(kw["observer"])
+        return ControllerConfig(
+            Q=tuple(getattr(self, f"Q_{i}{i}") for i in range(1, 5)),
+            R=tuple(getattr(self, f"R_{i}{i}") for i in range(1, 3)),
+            poles=tuple(getattr(self, f"pole_{i}") for i in range(1, 5)),
+            observer_poles=tuple(getattr(self, f"observer_pole_{i}") for i in range(1, 5)),
+            params=params, **kw)
+
+    def _measured(self):
+        return self.phi, self.phi_dot, self.alpha, self.alpha_dot
+
+    def _ext_ref(self):
+        if self.reference != "external":
+            return None
+        return (self.phi_ref, self.phi_dot_ref, self.alpha_ref, self.alpha_dot_ref,
+                self.phi_ddot_ref, self.alpha_ddot_ref)
+
+    def _publish(self, u, x_hat, x_ref):
+        self.T_m, self.T_s = float(u[0]), float(u[1])
+        for (n, _, _), xh, xr in zip(_STATE, x_hat, x_ref):
+            setattr(self, f"{n}_hat", float(xh))
+            setattr(self, f"{n}_d", float(xr))

@@ -1,0 +1,555 @@
+"""The sampled control law of the screw in-pipe robot, without any FMI.
+
+Sign convention (the only one, as in :mod:`.design`)::
+
+    u = u_op - K (x - x_ref)
+
+x = (phi, phi_dot, alpha, alpha_dot) [rad, rad/s, rad, rad/s], u = (T_m, T_s) [N.m],
+x_op = (0, 0, alpha_op, 0), u_op the hold torques at x_op.
+
+Laws
+----
+``"lqr"``            K from Eq. 27-30 (or Eq. 37 / Table 2 when ``gains`` says so).
+``"pole_placement"`` K from Eq. 34-36 (or Eq. 35 / Table 2).
+``"feedforward"``    no feedback: the computed torque of the model along the
+                     reference (the baseline of Fig. 13): u solves the model's
+                     rate equations f_2(x_ref, u) = phi_ddot_ref,
+                     f_4(x_ref, u) = alpha_ddot_ref.
+
+Reference
+---------
+``"ramp"`` (Eq. 41-42), with tau = t - t0 the time since the start::
+
+    phi_ref   = phi_ref_0   + phi_slope   tau     phi_dot_ref   = phi_slope   (or 0)
+    alpha_ref = alpha_ref_0 + alpha_slope tau     alpha_dot_ref = alpha_slope (or 0)
+
+and zero reference accelerations. Eq. 42 prints x3 = 0.005 t; the default
+``alpha_ref_0 = alpha_op`` reads it as a deviation from the operating point,
+as Fig. 13 states explicitly (x3d = 0.005 t + 5 pi / 180); ``alpha_ref_0 = 0``
+gives the literal reading (a reference starting 5 deg away from the robot).
+``ramp_rates = "zero"`` uses zero rate references instead of the slopes.
+
+``"external"``: the reference is passed to :meth:`ControllerCore.sample` as
+(phi_ref, phi_dot_ref, alpha_ref, alpha_dot_ref[, phi_ddot_ref, alpha_ddot_ref]);
+missing accelerations are zero (only the feedforward law uses them).
+
+Timing in co-simulation
+-----------------------
+The controller samples its inputs at t_k = t0 + k Ts (integer k, Ts =
+``sample_period``), computes u_k from them and holds u_k until t_{k+1}
+(zero-order hold). Stepped first in a Gauss-Seidel master (read the plant's
+outputs at t_k, set them as the controller's inputs, controller.doStep(t_k),
+pass u_k to the plant, plant.doStep(t_k)), the loop is exactly the
+sampled-data loop u_k = law(x(t_k)) with a zero-order hold. With Jacobi
+coupling (both FMUs stepped from the values of t_k) the plant receives over
+[t_k, t_k+1] the torque computed at t_{k-1}: one step of delay.
+Communication steps shorter than Ts are fine (the torque is held between
+samples); a sample instant that is not a communication point is taken at the
+first communication point after it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Optional
+
+import numpy as np
+
+from inpipe_model import ALPHA_OP, TABLE_1, Parameters, make_equations
+
+from .design import (DESIGNS, GAINS, LAWS, OBSERVER_POLES, POLES_EQ34, Q_EQ38, R_EQ38, DesignError,
+                     GainDesign, check_poles, check_sample_period, check_weights, design_gain, discretize,
+                     linearize, observer_gain)
+
+REFERENCES = ("ramp", "external")
+RAMP_RATES = ("slopes", "zero")
+
+
+class ConfigError(DesignError):
+    """A :class:`ControllerConfig` value is invalid (the message names the parameter)."""
+
+
+class SampleError(ValueError):
+    """A sample could not be taken; the controller keeps its last good torque and state."""
+
+
+class MeasurementError(SampleError):
+    """A measured input (or an external reference input) is NaN or infinite."""
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Everything that defines the controller.
+
+    Parameters
+    ----------
+    law : {"lqr", "pole_placement", "feedforward"}
+        Control law (see module docstring).
+    design : {"continuous", "discrete"}
+        Gains from the continuous model (as in the paper) or for the sampled
+        loop at ``sample_period`` (zero-order-hold model).
+    gains : {"designed", "printed", "table2"}
+        ``"designed"``: computed here; ``"printed"``: Eq. 35 (pole placement)
+        or Eq. 37 (LQR); ``"table2"``: Table 2.
+    Q : sequence of 4 float or (4, 4) array
+        LQR state weight [-], Eq. 38: diag(1, 0, 1, 0).
+    R : sequence of 2 float or (2, 2) array
+        LQR input weight [1/(N.m)^2], Eq. 38: diag(0.1, 0.01).
+    poles : sequence of 4 complex
+        Pole-placement poles [1/s], Eq. 34: (-50, -49, -182, -10).
+    sample_period : float
+        Controller period Ts [s]; 1e-3.
+    equations : {"paper", "lagrange", "eq33"}
+        Model the gains are designed on (shared/INTERFACE.md); default ``"eq33"``.
+    params : inpipe_model.Parameters
+        Table 1 values of that model.
+    alpha_op : float
+        Operating point wheel angle [rad]; 5 deg.
+    reference : {"ramp", "external"}
+        Built-in ramp of Eq. 41-42 or reference passed in at each sample.
+    phi_slope : float
+        Ramp slope of phi_ref [rad/s]; 0.05 (Eq. 41).
+    alpha_slope : float
+        Ramp slope of alpha_ref [rad/s]; 0.005 (Eq. 42).
+    phi_ref_0 : float
+        phi_ref at the start time [rad]; 0.
+    alpha_ref_0 : float or None
+        alpha_ref at the start time [rad]; None means ``alpha_op`` (see module docstring).
+    ramp_rates : {"slopes", "zero"}
+        Rate references of the ramp: its slopes (default) or zero.
+    T_m_max, T_s_max : float
+        Torque limits [N.m], > 0; ``inf`` switches saturation off.
+    observer : bool
+        Estimate the state from y = (phi, alpha) (Eq. 21) with a discrete
+        Luenberger observer instead of using the measured rates.
+    observer_poles : sequence of 4 complex
+        Observer poles [1/s], mapped to exp(p Ts); default four times Eq. 34.
+    """
+
+    law: str = "lqr"
+    design: str = "continuous"
+    gains: str = "designed"
+    Q: tuple = Q_EQ38
+    R: tuple = R_EQ38
+    poles: tuple = POLES_EQ34
+    sample_period: float = 1e-3
+    equations: str = "eq33"
+    params: Parameters = field(default_factory=lambda: TABLE_1)
+    alpha_op: float = ALPHA_OP
+    reference: str = "ramp"
+    phi_slope: float = 0.05
+    alpha_slope: float = 0.005
+    phi_ref_0: float = 0.0
+    alpha_ref_0: Optional[float] = None
+    ramp_rates: str = "slopes"
+    T_m_max: float = math.inf
+    T_s_max: float = math.inf
+    observer: bool = False
+    observer_poles: tuple = OBSERVER_POLES
+
+    @property
+    def alpha_ref_start(self) -> float:
+        """alpha_ref at the start time [rad]: ``alpha_ref_0``, or ``alpha_op`` when it is None."""
+        return self.alpha_op if self.alpha_ref_0 is None else float(self.alpha_ref_0)
+
+    def with_values(self, **changes) -> "ControllerConfig":
+        """A copy with some values replaced (validated when a :class:`ControllerCore` is built)."""
+        return replace(self, **changes)
+
+    def validate(self) -> "ControllerConfig":
+        """Check the values that are not checked by the design functions.
+
+        Raises
+        ------
+        ConfigError
+            Naming the parameter, its value and what was expected.
+        inpipe_model.ParameterError
+            For a bad Table 1 value.
+        """
+        for name, allowed in (("law", LAWS), ("design", DESIGNS), ("gains", GAINS),
+                              ("reference", REFERENCES), ("ramp_rates", RAMP_RATES)):
+            v = getattr(self, name)
+            if v not in allowed:
+                raise ConfigError(f"{name} = {v!r}: expected one of {', '.join(map(repr, allowed))}")
+        if self.equations not in ("paper", "lagrange", "eq33"):
+            raise ConfigError(f"equations = {self.equations!r}: expected 'paper', 'lagrange' or 'eq33'")
+        if not isinstance(self.params, Parameters):
+            raise ConfigError(f"params = {self.params!r}: expected an inpipe_model.Parameters")
+        self.params.validate()
+        try:
+            check_sample_period(self.sample_period)
+        except DesignError as e:
+            raise ConfigError(str(e)) from None
+        units = {"alpha_op": "rad", "phi_slope": "rad/s", "alpha_slope": "rad/s", "phi_ref_0": "rad"}
+        for name, unit in units.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"{name} = {v!r} {unit}: expected a finite number")
+        if not abs(self.alpha_op) < math.pi / 2:
+            raise ConfigError(f"alpha_op = {self.alpha_op!r} rad: expected |alpha_op| < pi/2")
+        if self.alpha_ref_0 is not None:
+            v = self.alpha_ref_0
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"alpha_ref_0 = {v!r} rad: expected a finite number (or None for alpha_op)")
+        for name in ("T_m_max", "T_s_max"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or not v > 0:
+                raise ConfigError(f"{name} = {v!r} N.m: expected a value > 0 (inf switches saturation off)")
+        if not isinstance(self.observer, (bool, np.bool_)):
+            raise ConfigError(f"observer = {self.observer!r}: expected True or False")
+        if self.observer and self.law == "feedforward":
+            raise ConfigError("observer = True with law = 'feedforward': the feedforward law uses no "
+                              "measurement, so there is nothing to observe; expected observer = False")
+        if self.law == "feedforward" and self.gains != "designed":
+            raise ConfigError(f"gains = {self.gains!r} with law = 'feedforward': the feedforward law has no "
+                              "gain; expected gains = 'designed'")
+        return self
+
+
+class ControllerCore:
+    """The controller: designed once at construction, then sampled.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        Validated here; the gain (and the observer gain) are designed here, once.
+    t0 : float
+        Start time [s]: the ramp's tau = t - t0 and the sample instants
+        t0 + k Ts are measured from it.
+
+    Attributes
+    ----------
+    K : ndarray, shape (2, 4)
+        Gain in use (zeros for ``"feedforward"``).
+    x_op : ndarray, shape (4,)
+        (0, 0, alpha_op, 0) [rad, rad/s, rad, rad/s].
+    u_op : ndarray, shape (2,)
+        Hold torques at x_op [N.m].
+    model : LinearModel
+        A, B, C of the chosen equations at the operating point.
+    Ad, Bd : ndarray
+        Zero-order-hold model at ``sample_period``.
+    L : ndarray or None
+        Observer gain (4, 2), when the observer is on.
+    closed_loop_poles : ndarray
+        eig(A - B K) [1/s] (``design="continuous"``) or eig(Ad - Bd K) [-] (``"discrete"``).
+    sampled_loop_poles : ndarray
+        eig(Ad - Bd K) [-]: the linear loop as it runs, sampled at Ts.
+
+    Notes
+    -----
+    See the module docstring for the one-step timing in co-simulation.
+    Every parameter is validated, whether or not the chosen law uses it
+    (a bad pole is refused under ``law="lqr"`` too).
+    A sample with a NaN or infinite input raises :class:`MeasurementError`
+    and changes nothing: the held torque stays the last good one.
+    """
+
+    def __init__(self, config: ControllerConfig = ControllerConfig(), t0: float = 0.0):
+        if not isinstance(config, ControllerConfig):
+            raise ConfigError(f"config = {config!r}: expected a ControllerConfig")
+        config.validate()
+        if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
+            raise ConfigError(f"t0 = {t0!r} s: expected a finite start time")
+        self.config = config
+        self.t0 = float(t0)
+        self.sample_period = float(config.sample_period)
+        self.model = linearize(config.equations, config.params, config.alpha_op)
+        self._eq = make_equations(config.equations, config.params, config.alpha_op)
+        self.x_op = np.array(self.model.x_op)
+        self.u_op = np.array(self.model.u_op)
+        A = np.asarray(self.model.A)
+        B = np.asarray(self.model.B)
+        # every parameter is validated, whether or not the chosen law uses it
+        check_weights(config.Q, config.R)
+        check_poles(config.poles, B, discrete_period=self.sample_period if config.design == "discrete" else None)
+        check_poles(config.observer_poles, np.asarray(self.model.C).T, name="observer_poles",
+                    discrete_period=self.sample_period)
+        if config.law == "feedforward":
+            self.Ad, self.Bd = discretize(A, B, self.sample_period)
+            self.design: Optional[GainDesign] = None
+            self.K = np.zeros((2, 4))
+            self.closed_loop_poles = np.linalg.eigvals(A if config.design == "continuous" else self.Ad)
+            self.sampled_loop_poles = np.linalg.eigvals(self.Ad)
+        else:
+            d = design_gain(self.model, config.law, config.design, config.gains, config.Q, config.R,
+                            config.poles, self.sample_period)
+            self.design = d
+            self.Ad, self.Bd = d.Ad, d.Bd
+            self.K = np.array(d.K)
+            self.closed_loop_poles = d.closed_loop_poles
+            self.sampled_loop_poles = d.sampled_loop_poles
+        self.L = (observer_gain(self.Ad, self.model.C, config.observer_poles, self.sample_period)
+                  if config.observer else None)
+        self._u_max = np.array([config.T_m_max, config.T_s_max], dtype=float)
+        # scalar copies for the fast path of _compute (state feedback on the ramp, no observer)
+        self._fast = config.law != "feedforward" and not config.observer and config.reference == "ramp"
+        self._K_rows = tuple(tuple(float(v) for v in row) for row in self.K)
+        self._u_op_f = (float(self.u_op[0]), float(self.u_op[1]))
+        self._u_max_f = (float(self._u_max[0]), float(self._u_max[1]))
+        self._alpha_ref_0 = config.alpha_ref_start
+        # ----- memory (everything get_state returns)
+        self._k = 0                 # index of the next sample instant t0 + k Ts
+        self._n = 0                 # samples taken
+        self._t_last = None         # time of the last sample [s]
+        self._u = self.u_op.copy()  # held torque: the last good one [N.m]
+        self._x_hat = None          # state used at the last sample
+        self._x_pred = None         # observer prediction for the next sample
+        self._x_ref = None          # reference at the last sample
+
+    # ----------------------------------------------------------- properties
+    @property
+    def u(self) -> np.ndarray:
+        """Held torque (T_m, T_s) [N.m]: u_op before the first sample."""
+        return self._u.copy()
+
+    @property
+    def x_hat(self) -> Optional[np.ndarray]:
+        """State used by the law at the last sample (observer estimate or measurement)."""
+        return None if self._x_hat is None else self._x_hat.copy()
+
+    @property
+    def x_ref(self) -> Optional[np.ndarray]:
+        """Reference at the last sample [rad, rad/s, rad, rad/s]."""
+        return None if self._x_ref is None else self._x_ref.copy()
+
+    @property
+    def samples_taken(self) -> int:
+        """Number of samples taken."""
+        return self._n
+
+    @property
+    def last_sample_time(self) -> Optional[float]:
+        """Time of the last sample [s], None before the first."""
+        return self._t_last
+
+    @property
+    def sampled_spectral_radius(self) -> float:
+        """max |eig(Ad - Bd K)| [-]: < 1 means the sampled linear loop is stable."""
+        return float(np.max(np.abs(self.sampled_loop_poles)))
+
+    def next_sample_time(self) -> float:
+        """t0 + k Ts [s], the next sample instant."""
+        return self.t0 + self._k * self.sample_period
+
+    def due(self, t: float) -> bool:
+        """Whether a sample is due at time t [s] (t at or after the next sample instant)."""
+        tol = 1e-9 * self.sample_period + 1e-13 * max(1.0, abs(t))
+        return t >= self.next_sample_time() - tol
+
+    # ------------------------------------------------------------ reference
+    def reference(self, t: float, ext_ref=None):
+        """Reference state and accelerations at time t.
+
+        Returns
+        -------
+        x_ref : ndarray, shape (4,)
+            (phi_ref [rad], phi_dot_ref [rad/s], alpha_ref [rad], alpha_dot_ref [rad/s]).
+        a_ref : ndarray, shape (2,)
+            (phi_ddot_ref, alpha_ddot_ref) [rad/s^2].
+
+        Raises
+        ------
+        MeasurementError
+            A non-finite external reference value (named).
+        """
+        c = self.config
+        if c.reference == "ramp":
+            tau = t - self.t0
+            rate = c.ramp_rates == "slopes"
+            x_ref = np.array([c.phi_ref_0 + c.phi_slope * tau, c.phi_slope if rate else 0.0,
+                              self._alpha_ref_0 + c.alpha_slope * tau, c.alpha_slope if rate else 0.0])
+            return x_ref, np.zeros(2)
+        names = ("phi_ref", "phi_dot_ref", "alpha_ref", "alpha_dot_ref", "phi_ddot_ref", "alpha_ddot_ref")
+        if ext_ref is None:
+            raise SampleError("reference = 'external' but no external reference was given")
+        vals = [float(v) for v in ext_ref]
+        if len(vals) not in (4, 6):
+            raise SampleError(f"external reference {ext_ref!r}: expected 4 or 6 values {names}")
+        for name, v in zip(names, vals):
+            if not math.isfinite(v):
+                raise MeasurementError(f"{name} = {v!r} at t = {t:.9g} s: expected a finite reference")
+        vals += [0.0] * (6 - len(vals))
+        return np.array(vals[:4]), np.array(vals[4:])
+
+    # ----------------------------------------------------------------- law
+    def _compute(self, t, meas, ext_ref):
+        """(u, x_hat, x_pred_next, x_ref) for a sample at t; changes nothing."""
+        if self._fast:
+            return self._compute_ramp_state_feedback(t, meas)
+        names = ("phi", "phi_dot", "alpha", "alpha_dot")
+        units = ("rad", "rad/s", "rad", "rad/s")
+        if not (isinstance(t, (int, float)) and math.isfinite(t)):
+            raise SampleError(f"t = {t!r}: expected a finite time [s]")
+        x_meas = np.array([float(v) for v in meas])
+        c = self.config
+        if c.law == "feedforward":
+            used = ()
+        elif c.observer:
+            used = (0, 2)  # y = C21 x: phi and alpha only
+        else:
+            used = (0, 1, 2, 3)
+        for i in used:
+            if not math.isfinite(x_meas[i]):
+                raise MeasurementError(f"{names[i]} = {float(x_meas[i])!r} {units[i]} at t = {t:.9g} s: "
+                                       f"expected a finite measurement; keeping the last good torque "
+                                       f"T_m = {self._u[0]:.9g} N.m, T_s = {self._u[1]:.9g} N.m")
+        x_ref, a_ref = self.reference(t, ext_ref)
+        x_pred_next = None
+        if c.law == "feedforward":
+            x_hat = x_meas
+            u = self._computed_torque(t, x_ref, a_ref)
+        else:
+            if c.observer:
+                y = x_meas[[0, 2]]
+                if self._x_pred is None:  # first sample: positions measured, rates unknown (0)
+                    x_pred = np.array([y[0], 0.0, y[1], 0.0])
+                else:
+                    x_pred = self._x_pred
+                x_hat = x_pred + self.L @ (y - self.model.C @ x_pred)
+            else:
+                x_hat = x_meas
+            u = self.u_op - self.K @ (x_hat - x_ref)  # u = u_op - K (x - x_ref)
+        u = np.clip(u, -self._u_max, self._u_max)
+        if not np.all(np.isfinite(u)):
+            raise SampleError(f"the law gave a non-finite torque {u.tolist()} at t = {t:.9g} s")
+        if c.observer:
+            x_pred_next = self.x_op + self.Ad @ (x_hat - self.x_op) + self.Bd @ (u - self.u_op)
+        return u, x_hat, x_pred_next, x_ref
+
+    def _compute_ramp_state_feedback(self, t, meas):
+        """:meth:`_compute` for the common case (state feedback on the built-in ramp, no observer),
+        in scalar arithmetic: the same formulas, without the small-array overhead of numpy."""
+        if not (isinstance(t, (int, float)) and math.isfinite(t)):
+            raise SampleError(f"t = {t!r}: expected a finite time [s]")
+        x = [float(v) for v in meas]
+        for name, unit, v in zip(("phi", "phi_dot", "alpha", "alpha_dot"), ("rad", "rad/s", "rad", "rad/s"), x):
+            if not math.isfinite(v):
+                raise MeasurementError(f"{name} = {v!r} {unit} at t = {t:.9g} s: expected a finite measurement; "
+                                       f"keeping the last good torque T_m = {self._u[0]:.9g} N.m, "
+                                       f"T_s = {self._u[1]:.9g} N.m")
+        c = self.config
+        tau = t - self.t0
+        rate = c.ramp_rates == "slopes"
+        r = (c.phi_ref_0 + c.phi_slope * tau, c.phi_slope if rate else 0.0,
+             self._alpha_ref_0 + c.alpha_slope * tau, c.alpha_slope if rate else 0.0)
+        e0, e1, e2, e3 = x[0] - r[0], x[1] - r[1], x[2] - r[2], x[3] - r[3]
+        (k10, k11, k12, k13), (k20, k21, k22, k23) = self._K_rows
+        u_m = self._u_op_f[0] - (k10 * e0 + k11 * e1 + k12 * e2 + k13 * e3)  # u = u_op - K (x - x_ref)
+        u_s = self._u_op_f[1] - (k20 * e0 + k21 * e1 + k22 * e2 + k23 * e3)
+        lim_m, lim_s = self._u_max_f
+        u_m = min(max(u_m, -lim_m), lim_m)
+        u_s = min(max(u_s, -lim_s), lim_s)
+        if not (math.isfinite(u_m) and math.isfinite(u_s)):
+            raise SampleError(f"the law gave a non-finite torque {[u_m, u_s]} at t = {t:.9g} s")
+        return np.array([u_m, u_s]), np.array(x), None, np.array(r)
+
+    def _computed_torque(self, t, x_ref, a_ref):
+        """u with f_rates(x_ref, u) = a_ref for the chosen equations (models are affine in u)."""
+        if not abs(x_ref[2]) < math.pi / 2:
+            raise SampleError(f"alpha_ref = {x_ref[2]!r} rad at t = {t:.9g} s: the feedforward law needs "
+                              "|alpha_ref| < pi/2 (tan is singular)")
+        y = (x_ref[0], x_ref[1], x_ref[2], x_ref[3], 0.0)
+        f0 = self._eq.rhs(y, 0.0, 0.0)
+        Bu = self._eq.jac_u(y)
+        Br = np.array([[Bu[1, 0], Bu[1, 1]], [Bu[3, 0], Bu[3, 1]]])
+        return np.linalg.solve(Br, np.asarray(a_ref) - np.array([f0[1], f0[3]]))
+
+    def evaluate(self, t, phi, phi_dot, alpha, alpha_dot, ext_ref=None):
+        """What a sample at t would give, without taking it (no memory changes).
+
+        Returns
+        -------
+        u : ndarray, shape (2,)
+            (T_m, T_s) [N.m].
+        x_hat : ndarray, shape (4,)
+            State the law would use (observer estimate or measurement).
+        x_ref : ndarray, shape (4,)
+            Reference at t.
+
+        Raises
+        ------
+        MeasurementError, SampleError
+            As :meth:`sample`.
+        """
+        u, x_hat, _, x_ref = self._compute(t, (phi, phi_dot, alpha, alpha_dot), ext_ref)
+        return u.copy(), np.array(x_hat), np.array(x_ref)
+
+    def preview(self, t, phi, phi_dot, alpha, alpha_dot, ext_ref=None):
+        """(T_m, T_s) [N.m] a sample at t would give, without taking it (see :meth:`evaluate`).
+
+        Used to make the FMU's outputs valid at the start time.
+        """
+        u, _, _ = self.evaluate(t, phi, phi_dot, alpha, alpha_dot, ext_ref)
+        return float(u[0]), float(u[1])
+
+    def sample(self, t, phi, phi_dot, alpha, alpha_dot, ext_ref=None):
+        """Take the sample at time t and return the torque to hold until the next one.
+
+        u_k = law(inputs at t_k) is held over [t_k, t_k+1): stepped before the
+        plant (Gauss-Seidel), the co-simulation is exactly this sampled-data
+        loop; with Jacobi coupling the plant gets u_k one step late (module docstring).
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s], not before the previous sample.
+        phi, phi_dot, alpha, alpha_dot : float
+            Measured state at t [rad, rad/s, rad, rad/s]. With the observer on
+            only phi and alpha (y = C21 x) are read; the feedforward law reads none.
+        ext_ref : sequence of 4 or 6 float, optional
+            (phi_ref, phi_dot_ref, alpha_ref, alpha_dot_ref[, phi_ddot_ref,
+            alpha_ddot_ref]) [rad, rad/s, rad, rad/s, rad/s^2, rad/s^2] for
+            ``reference="external"``; ignored for the ramp.
+
+        Returns
+        -------
+        T_m, T_s : float
+            u_k [N.m], saturated at T_m_max, T_s_max.
+
+        Raises
+        ------
+        MeasurementError
+            A NaN/inf input; nothing changes, the held torque stays the last good one.
+        SampleError
+            t before the previous sample, or a non-finite law output.
+        """
+        if self._t_last is not None and t < self._t_last - 1e-9 * self.sample_period:
+            raise SampleError(f"sample at t = {t!r} s is before the previous sample at t = {self._t_last!r} s")
+        u, x_hat, x_pred_next, x_ref = self._compute(t, (phi, phi_dot, alpha, alpha_dot), ext_ref)
+        self._u = u
+        self._x_hat = x_hat
+        self._x_pred = x_pred_next
+        self._x_ref = x_ref
+        self._t_last = float(t)
+        self._n += 1
+        self._k = int(math.floor((t - self.t0) / self.sample_period + 1e-9)) + 1
+        return float(u[0]), float(u[1])
+
+    # ------------------------------------------------------------- state
+    def get_state(self) -> dict:
+        """The controller's memory as JSON-able values (fresh lists: safe to keep)."""
+        def lst(a):
+            return None if a is None else [float(v) for v in a]
+        return {"k": self._k, "n": self._n, "t_last": self._t_last, "u": lst(self._u),
+                "x_hat": lst(self._x_hat), "x_pred": lst(self._x_pred), "x_ref": lst(self._x_ref)}
+
+    def set_state(self, s: dict) -> None:
+        """Restore a state from :meth:`get_state` (of a core with the same configuration)."""
+        def arr(a):
+            return None if a is None else np.array(a, dtype=float)
+        try:
+            k, n, t_last, u = int(s["k"]), int(s["n"]), s["t_last"], arr(s["u"])
+            x_hat, x_pred, x_ref = arr(s["x_hat"]), arr(s["x_pred"]), arr(s["x_ref"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"controller state {s!r}: {e}") from None
+        if u is None or u.shape != (2,):
+            raise ValueError(f"controller state: u = {s.get('u')!r}: expected 2 torques")
+        if self.config.observer and n > 0 and x_pred is None:
+            raise ValueError("controller state has no observer memory (x_pred) but the observer is on")
+        self._k, self._n, self._t_last, self._u = k, n, t_last, u
+        self._x_hat, self._x_pred, self._x_ref = x_hat, x_pred, x_ref
+
+
+__all__ = ["ControllerConfig", "ControllerCore", "ConfigError", "SampleError", "MeasurementError",
+           "REFERENCES", "RAMP_RATES"]

@@ -39,8 +39,9 @@ VARIABLES = (
     Var("alpha_op", "Real", "parameter", ALPHA_OP, "rad", "operating point of equations='eq33' (5 deg)"),
     Var("alpha_max", "Real", "parameter", math.radians(89.0), "rad",
         "|alpha| limit: reaching it ends the step with an error (tan is singular at 90 deg)"),
-    Var("equations", "String", "parameter", "lagrange", None,
-        "model: 'paper' (Eq. 15-17 as printed), 'lagrange' (re-derived from Eq. 7-9, 14), 'eq33' (Eq. 33)"),
+    Var("equations", "String", "parameter", "eq33", None,
+        "model: 'paper' (Eq. 15-17 as printed), 'lagrange' (re-derived from Eq. 7-9, 14), 'eq33' (Eq. 33; "
+        "the default, as on InPipeController, so that the two FMUs agree out of the box)"),
     Var("integrator", "String", "parameter", "auto", None,
         "'auto' (explicit Dormand-Prince 5(4), switching to exponential Rosenbrock exprb32 when stiff), "
         "'explicit' or 'exponential'; error-controlled at the fmi2SetupExperiment tolerance (default 1e-8)"),

@@ -14,6 +14,53 @@ def _cmd_build(args) -> int:
     return 0
 
 
+def _fmus(args):
+    """The plant and controller FMUs: the ones given, else freshly built into --build."""
+    from .build import build_fmu
+
+    plant = args.plant or build_fmu("InPipePlant", args.build)
+    controller = args.controller or build_fmu("InPipeController", args.build)
+    return plant, controller
+
+
+def _cmd_simulate(args) -> int:
+    from .scenarios import run_scenario, scenarios
+
+    S = scenarios(args.t_scale)
+    if args.name not in S:
+        print(f"inpipe simulate: unknown scenario {args.name!r}; expected one of {', '.join(S)}", file=sys.stderr)
+        return 2
+    plant, controller = _fmus(args)
+    s = run_scenario(S[args.name], plant, controller, args.out, progress=not args.quiet)
+    failed = {k: v for k, v in s["runs"].items() if not v["ok"]}
+    for label, info in s["runs"].items():
+        status = "ok" if info["ok"] else f"FAILED: {info['message']}"
+        print(f"{args.name}: {label}: {info['rows']} rows, {info['wall_time_s']:.1f} s: {status}")
+    print(f"results in {Path(args.out) / args.name}")
+    if failed and args.strict:
+        return 1
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from .report import make_report
+
+    plant, controller = _fmus(args)
+    path = make_report(plant, controller, args.out, t_scale=args.t_scale, names=args.only, progress=not args.quiet)
+    print(path)
+    return 0
+
+
+def _common(p):
+    p.add_argument("--out", type=Path, default=Path("report"), help="output directory [default: report/]")
+    p.add_argument("--plant", type=Path, default=None, help="plant FMU to use instead of building InPipePlant.fmu")
+    p.add_argument("--controller", type=Path, default=None,
+                   help="controller FMU to use instead of building InPipeController.fmu")
+    p.add_argument("--build", type=Path, default=Path("build"), help="where FMUs are built [default: build/]")
+    p.add_argument("--t-scale", type=float, default=1.0, help="scale every horizon (e.g. 0.1 for a quick look)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="inpipe", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -21,6 +68,15 @@ def main(argv=None) -> int:
     b.add_argument("--out", type=Path, default=Path("build"), help="output directory [default: build/]")
     b.add_argument("--only", nargs="*", default=None, help="build only these FMUs (InPipePlant, InPipeController)")
     b.set_defaults(func=_cmd_build)
+    s = sub.add_parser("simulate", help="run one scenario (obstacle, ramp, disturbance, domain)")
+    s.add_argument("name")
+    _common(s)
+    s.add_argument("--strict", action="store_true", help="exit 1 if any run of the scenario failed")
+    s.set_defaults(func=_cmd_simulate)
+    r = sub.add_parser("report", help="build the FMUs, run every scenario, write report.md with figures")
+    _common(r)
+    r.add_argument("--only", nargs="*", default=None, help="only these scenarios")
+    r.set_defaults(func=_cmd_report)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -20,7 +20,6 @@ import math
 import statistics
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -30,55 +29,13 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "tests"))
 
 from _refsolve import held_input_reference, span_error  # noqa: E402
+sys.path.insert(0, str(REPO / "scripts"))
+from _floor import build_floor_like  # noqa: E402
 from inpipe.build import build_fmu  # noqa: E402
 from inpipe.fmi_host import Slave  # noqa: E402
 from inpipe_model import ALPHA_OP, TABLE_1, Parameters, make_equations  # noqa: E402
 
 OUTS = ["phi", "phi_dot", "alpha", "alpha_dot", "z", "z_dot"]
-
-FLOOR_SRC = textwrap.dedent('''
-    from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Real, Integer, String
-
-    class FloorPlant(Fmi2Slave):
-        """Same variables as InPipePlant; doStep does one multiply-add."""
-
-        def __init__(self, **kw):
-            super().__init__(**kw)
-            for n in ("T_m", "T_s"):
-                setattr(self, n, 0.0)
-                self.register_variable(Real(n, causality=Fmi2Causality.input))
-            for n in ("phi", "phi_dot", "alpha", "alpha_dot", "z", "z_dot", "E_mech"):
-                setattr(self, n, 0.0)
-                self.register_variable(Real(n, causality=Fmi2Causality.output))
-            for n in PARAMS:
-                setattr(self, n, 1.0)
-                self.register_variable(Real(n, causality=Fmi2Causality.parameter,
-                                            variability=Fmi2Variability.fixed))
-            self.n_wheels = 3
-            self.register_variable(Integer("n_wheels", causality=Fmi2Causality.parameter,
-                                           variability=Fmi2Variability.fixed))
-            self.equations = "lagrange"
-            self.register_variable(String("equations", causality=Fmi2Causality.parameter,
-                                          variability=Fmi2Variability.fixed))
-
-        def do_step(self, t, h):
-            self.phi_dot += h * self.T_m
-            self.phi += h * self.phi_dot
-            return True
-
-    PARAMS = ("m_wheel", "M_hull", "M_motor", "r_wheel", "b_leg", "F_N", "mu", "I_B", "I_wz", "I_wx", "g",
-              "I_wheel", "phi_0", "phi_dot_0", "alpha_0", "alpha_dot_0", "z_0", "alpha_op", "alpha_max")
-''')
-
-
-def build_floor(out: Path) -> Path:
-    from pythonfmu.builder import FmuBuilder
-
-    src = out / "floor_src"
-    src.mkdir(parents=True, exist_ok=True)
-    (src / "FloorPlant.py").write_text(FLOOR_SRC)
-    return Path(FmuBuilder.build_FMU(src / "FloorPlant.py", dest=out, canGetAndSetFMUstate=True))
-
 
 CASES = [
     # (label, start values, params, torque profile, steps per segment)
@@ -121,7 +78,7 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         plant_fmu = build_fmu("InPipePlant", tmp)
-        floor_fmu = build_floor(tmp)
+        floor_fmu = build_floor_like(plant_fmu, tmp, "FloorPlant")
         print(f"{'equations':<22} {'tol':>7} {'floor us/step':>14} {'plant us/step':>14} {'ratio':>7} "
               f"{'substeps/step':>13} {'max err/span':>13}")
         for label, start, params, profile, n in CASES:

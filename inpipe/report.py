@@ -1,0 +1,285 @@
+"""The reproduction report: run the scenarios, draw the figures, set each claim of the paper
+beside what this project measured.
+
+Every measured number in the report is read from the runs made by
+:func:`make_report`; the paper's numbers are quoted from its text.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .scenarios import references, run_scenario, scenarios, states
+
+PAPER = {
+    "J_lqr": 158246446.80,   # Eq. 44
+    "J_pp": 3999219787.46,   # Eq. 45
+    "doa_lqr_m": 3.0, "doa_pp_m": 7.0,      # Sec. 4.4, after Eq. 43
+    "doa_lqr_s": 90.0, "doa_pp_s": 161.0,   # Sec. 4.4
+    "poles_lqr": [-2.02, complex(-1.03, 1.57), complex(-1.03, -1.57), -0.016],  # Eq. 43
+}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _fmt(v, digits=3):
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, complex):
+        return f"{v.real:.{digits}g}{v.imag:+.{digits}g}i"
+    if isinstance(v, float) and (math.isnan(v) or math.isinf(v)):
+        return str(v)
+    if isinstance(v, (int, float, np.floating)):
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+# ------------------------------------------------------------------ figures
+def fig_obstacle(summary, out: Path) -> list:
+    plt = _plt()
+    res = summary["_results"]
+    ob = summary.get("obstacle")
+    files = []
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    for label, r in res.items():
+        if r.data.shape[0] < 2:
+            continue
+        ax[0].plot(np.mod(r["phi"], 2 * math.pi), r["z"] * 1e3, ".", ms=1, label=label)
+        ax[1].plot(r.time, r["z_dot"] * 1e3, label=label)
+        ax[2].plot(r.time, np.degrees(r["alpha"]), label=label)
+    if ob:
+        th0, th1, z0, z1 = ob["region"]
+        ax[0].add_patch(plt.Rectangle((th0, z0 * 1e3), th1 - th0, (z1 - z0) * 1e3, color="red", alpha=0.4,
+                                      label="obstacle"))
+    ax[0].set(xlabel="wall angle phi mod 2 pi [rad]", ylabel="z [mm]", title="wheel track on the wall (Fig. 4)")
+    ax[1].set(xlabel="t [s]", ylabel="z_dot [mm/s]", title="axial velocity (Fig. 5)")
+    ax[2].set(xlabel="t [s]", ylabel="alpha [deg]", title="wheel angle (Fig. 6)")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    f = out / "obstacle.png"
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    files.append(f)
+    return files
+
+
+def fig_tracking(summary, scn, out: Path, name: str, runs=None) -> list:
+    plt = _plt()
+    res = summary["_results"]
+    byl = {r.label: r for r in scn.runs}
+    fig, ax = plt.subplots(2, 3, figsize=(15, 7.5))
+    for label, r in res.items():
+        if runs is not None and label not in runs:
+            continue
+        if r.data.shape[0] < 2:
+            continue
+        x = states(r)
+        xr = references(r, byl[label].controller)
+        ax[0, 0].plot(r.time, x[:, 0], label=label)
+        ax[0, 1].plot(r.time, np.degrees(x[:, 2]), label=label)
+        ax[0, 2].plot(np.mod(x[:, 0], 2 * math.pi), r["z"] * 1e3, ".", ms=1, label=label)
+        ax[1, 0].plot(r.time, x[:, 0] - xr[:, 0], label=label)
+        ax[1, 1].plot(r.time, x[:, 2] - xr[:, 2], label=label)
+        ax[1, 2].plot(r.time, r["T_m"], label=f"{label}: T_m")
+    first = next(iter(res.values()))
+    if first.data.shape[0] > 1:
+        xr = references(first, scn.runs[0].controller)
+        ax[0, 0].plot(first.time, xr[:, 0], "k--", lw=0.8, label="reference")
+        ax[0, 1].plot(first.time, np.degrees(xr[:, 2]), "k--", lw=0.8, label="reference")
+    ax[0, 0].set(xlabel="t [s]", ylabel="phi [rad]", title="x1 (Fig. 9a)")
+    ax[0, 1].set(xlabel="t [s]", ylabel="alpha [deg]", title="x3 (Fig. 9b)")
+    ax[0, 2].set(xlabel="phi mod 2 pi [rad]", ylabel="z [mm]", title="path on the wall (Fig. 8)")
+    ax[1, 0].set(xlabel="t [s]", ylabel="phi - phi_ref [rad]", title="error of x1 (Fig. 12a)")
+    ax[1, 1].set(xlabel="t [s]", ylabel="alpha - alpha_ref [rad]", title="error of x3 (Fig. 12b)")
+    ax[1, 2].set(xlabel="t [s]", ylabel="T_m [N.m]", title="main torque (Fig. 11a)")
+    for a in ax.ravel():
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    f = out / f"{name}.png"
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    return [f]
+
+
+def fig_basin(summary, out: Path) -> list:
+    plt = _plt()
+    basin = summary["basin"]
+    fig, ax = plt.subplots(1, len(basin), figsize=(4.5 * len(basin), 4), squeeze=False)
+    for a, (label, b) in zip(ax[0], basin.items()):
+        s = np.array(b["success"], dtype=float)
+        ph, da = np.array(b["grid_phi_rad"]), np.degrees(b["grid_dalpha_rad"])
+        a.imshow(s, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="auto",
+                 extent=(ph[0], ph[-1], da[0], da[-1]))
+        a.set(xlabel="phi_0 [rad]", ylabel="alpha_0 - alpha_op [deg]",
+              title=f"{label}: {100 * b['fraction']:.0f} % recover")
+    fig.tight_layout()
+    f = out / "domain_basin.png"
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    return [f]
+
+
+# ------------------------------------------------------------------- report
+def _verdict(ok):
+    return "holds" if ok else "does not hold"
+
+
+def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=None, progress=True) -> Path:
+    """Run the scenarios and write ``out_dir/report.md`` with PNG figures and per-run CSVs."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    S = scenarios(t_scale)
+    names = list(S) if names is None else list(names)
+    sums, figs, timing = {}, {}, {}
+    for n in names:
+        t = time.perf_counter()
+        if progress:
+            print(f"scenario {n}: {len(S[n].runs)} runs ...", flush=True)
+        sums[n] = run_scenario(S[n], plant_fmu, controller_fmu, out, progress=progress)
+        timing[n] = time.perf_counter() - t
+        if n == "obstacle":
+            figs[n] = fig_obstacle(sums[n], out)
+        elif n in ("ramp", "disturbance"):
+            figs[n] = fig_tracking(sums[n], S[n], out, n)
+        elif n == "domain":
+            figs[n] = fig_tracking(sums[n], S[n], out, "domain_tracking") + fig_basin(sums[n], out)
+    lines = _markdown(S, sums, figs, timing, t_scale)
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    clean = {n: {k: v for k, v in s.items() if k != "_results"} for n, s in sums.items()}
+    (out / "summary.json").write_text(json.dumps(clean, indent=2, default=str))
+    return path
+
+
+def _markdown(S, sums, figs, timing, t_scale):
+    L = ["# Reproduction report", "",
+         "Each claim of the paper (shared/000_60830d8c78510446.txt, Sec. 4) beside what this project measured, "
+         "from the runs listed under each scenario (CSV files beside this report). Printed-versus-recomputed "
+         "model and gain discrepancies are in docs/paper-discrepancies.md.", ""]
+    if t_scale != 1.0:
+        L += [f"**Horizons scaled by {t_scale}** (a shortened run; the figures are not the full scenarios).", ""]
+    claims = []
+    if "ramp" in sums:
+        m = sums["ramp"]["metrics"]
+        for lq, pp, tag in (("LQR, designed K", "pole placement, designed K", "recomputed gains"),
+                            ("LQR, Eq. 37 K", "pole placement, Eq. 35 K", "printed gains")):
+            if m.get(lq) and m.get(pp):
+                r_t = m[lq]["J_tracking"] / m[pp]["J_tracking"]
+                r_l = m[lq]["J_eq44_literal"] / m[pp]["J_eq44_literal"]
+                claims.append((f"J_LQR far below J_PP (Eq. 44-45), {tag}",
+                               f"{PAPER['J_lqr']:.4g} vs {PAPER['J_pp']:.4g} (ratio {PAPER['J_lqr'] / PAPER['J_pp']:.3f})",
+                               f"tracking J: {m[lq]['J_tracking']:.3g} vs {m[pp]['J_tracking']:.3g} (ratio {r_t:.3g}); "
+                               f"literal Eq. 44 J (raw x, u): {m[lq]['J_eq44_literal']:.3g} vs "
+                               f"{m[pp]['J_eq44_literal']:.3g} (ratio {r_l:.3g})",
+                               _verdict(r_t < 0.5) + "; magnitudes differ by ~" +
+                               f"{math.log10(PAPER['J_lqr'] / max(m[lq]['J_eq44_literal'], 1e-300)):.0f} decades"))
+            for lab in (lq, pp):
+                if m.get(lab):
+                    e = max(m[lab]["max_abs_phi_late"], m[lab]["max_abs_alpha_late"])
+                    claims.append((f"tracking errors of order 1e-3 (Fig. 12): {lab}", "~1e-3 rad",
+                                   f"max |e_phi| {m[lab]['max_abs_phi_late']:.2g}, max |e_alpha| "
+                                   f"{m[lab]['max_abs_alpha_late']:.2g} rad (second half of the run)",
+                                   _verdict(3e-4 <= e <= 3e-3)))
+        if m.get("LQR, designed K") and m.get("pole placement, designed K"):
+            a, b = m["LQR, designed K"]["phi_step"], m["pole placement, designed K"]["phi_step"]
+            claims.append(("LQR faster and less oscillatory than pole placement (Fig. 9, 11)",
+                           "LQR faster, semi-overdamped; PP underdamped",
+                           f"phi_dot error settling (2 %): LQR {_fmt(a['settling_time'])} s vs PP "
+                           f"{_fmt(b['settling_time'])} s; overshoot {a['overshoot']:.2f} vs {b['overshoot']:.2f}; "
+                           f"zero crossings {a['zero_crossings']} vs {b['zero_crossings']}",
+                           _verdict((a["settling_time"] <= b["settling_time"]) and
+                                    (a["zero_crossings"] <= b["zero_crossings"]))))
+        g = sums["ramp"]["gains"].get("LQR, Eq. 37 K")
+        if g:
+            cl = sorted(g["closed_loop_poles"], key=lambda p: p.real)
+            claims.append(("closed-loop LQR poles (Eq. 43), Eq. 37 K on Eq. 33",
+                           ", ".join(_fmt(p) for p in PAPER["poles_lqr"]), ", ".join(_fmt(p) for p in cl),
+                           "does not hold (see docs/paper-discrepancies.md)"))
+        t2 = sums["ramp"]["runs"].get("pole placement, Table 2 K")
+        if t2:
+            claims.append(("Table 2's pole-placement gain tracks the ramp", "yes (Table 2 lists it)",
+                           "run ok" if t2["ok"] else f"run failed: {t2['message'][:160]}", _verdict(t2["ok"])))
+    if "obstacle" in sums:
+        ob = sums["obstacle"].get("obstacle")
+        if ob:
+            claims.append(("the variable-angle robot bypasses the obstacle the fixed one hits (Fig. 4)",
+                           "bypassed",
+                           f"obstacle at theta = {ob['theta_rad']:.3f} rad, z = {1e3 * ob['z_m']:.2f} mm (placed on "
+                           f"the fixed robot's track at t = {ob['t_placed_s']:.1f} s): fixed hits: "
+                           f"{_fmt(ob['fixed_hits'])}, variable hits: {_fmt(ob['variable_hits'])}",
+                           _verdict(ob["fixed_hits"] and not ob["variable_hits"])))
+            claims.append(("the variable-angle robot moves faster (Fig. 5)", "faster",
+                           f"mean z_dot ratio variable/fixed = {ob['speed_ratio_mean_z_dot']:.3f}",
+                           _verdict(ob["speed_ratio_mean_z_dot"] > 1.0)))
+    if "disturbance" in sums:
+        m = sums["disturbance"]["metrics"]
+        if m.get("LQR") and m.get("feedforward"):
+            claims.append(("LQR rejects a sin(t) disturbance, feedforward deviates (Fig. 13)",
+                           "LQR tracks accurately; feedforward deviates significantly",
+                           f"max |e_phi|: LQR {m['LQR']['max_abs_phi']:.3g} rad vs feedforward "
+                           f"{m['feedforward']['max_abs_phi']:.3g} rad; max |e_alpha| {m['LQR']['max_abs_alpha']:.3g}"
+                           f" vs {m['feedforward']['max_abs_alpha']:.3g} rad",
+                           _verdict(m["LQR"]["max_abs_phi"] < 0.1 * m["feedforward"]["max_abs_phi"])))
+    if "domain" in sums:
+        lo = sums["domain"]["loss_of_tracking"]
+        for lab, key in (("LQR", "lqr"), ("pole placement", "pp")):
+            for run_label, v in lo.items():
+                if not run_label.startswith(lab):
+                    continue
+                meas = (f"tracked to the end ({_fmt(v.get('t_end_s'))} s, z = {_fmt(v.get('z_end_m'))} m)"
+                        if not v["lost"] else f"lost at t = {_fmt(v['t_lost_s'])} s, z = {_fmt(v['z_lost_m'])} m")
+                claims.append((f"domain of attraction, {run_label} (Fig. 10)",
+                               f"about {PAPER[f'doa_{key}_m']:g} m, {PAPER[f'doa_{key}_s']:g} s", meas,
+                               _verdict(v["lost"] and v["z_lost_m"] is not None and
+                                        0.5 * PAPER[f"doa_{key}_m"] <= v["z_lost_m"] <= 2 * PAPER[f"doa_{key}_m"])))
+    L += ["## Claims", "", "| claim | paper | measured here | verdict |", "|---|---|---|---|"]
+    for c in claims:
+        L.append("| " + " | ".join(s.replace("|", "\\|") for s in c) + " |")
+    L.append("")
+    for n, s in sums.items():
+        scn = S[n]
+        L += [f"## {scn.title}", "", scn.description, "", f"*Model:* {scn.model_choice}", "",
+              f"Wall time of the scenario: {timing[n]:.1f} s.", ""]
+        L += ["| run | ok | rows | J (tracking) | J (Eq. 44 literal) | energy [J] | max e_phi [rad] | "
+              "max e_alpha [rad] | z end [m] |", "|---|---|---|---|---|---|---|---|---|"]
+        for run in scn.runs:
+            info = s["runs"][run.label]
+            m = s.get("metrics", {}).get(run.label) or {}
+            L.append(f"| {run.label} | {_fmt(info['ok'])} | {info['rows']} | {_fmt(m.get('J_tracking'))} | "
+                     f"{_fmt(m.get('J_eq44_literal'))} | {_fmt(m.get('energy_J'))} | {_fmt(m.get('max_abs_phi'))} | "
+                     f"{_fmt(m.get('max_abs_alpha'))} | {_fmt(m.get('z_final'))} |")
+            if not info["ok"]:
+                msg = info["message"][:200].replace("|", "\\|")
+                L.append(f"|  | failure: {msg} | | | | | | | |")
+        L.append("")
+        if n == "domain":
+            for lab, b in s["basin"].items():
+                L.append(f"- basin ({lab}): {100 * b['fraction']:.0f} % of the {len(b['grid_phi_rad'])} x "
+                         f"{len(b['grid_dalpha_rad'])} grid of (phi_0, alpha_0 - alpha_op) recover")
+            L.append("")
+        for f in figs.get(n, []):
+            L += [f"![{f.stem}]({f.name})", ""]
+    L += ["## Notes", "",
+          "- J (tracking) is 1/2 integral of (x - x_ref)' Q (x - x_ref) + (u - u_op)' R (u - u_op) dt (Eq. 28 first "
+          "line, about the reference); J (Eq. 44 literal) puts the raw x and u in the same integral, as Eq. 44 is "
+          "printed. Neither comes near the magnitudes printed in Eq. 44-45; their ratio is the comparable figure.",
+          "- Disturbance d(t) = sin(t) N.m enters T_m; the paper does not say where it enters.",
+          "- Eq. 42's ramp is read as a deviation from alpha_op (as Fig. 13 states); the controller FMU's "
+          "alpha_ref_0 = 0 gives the literal reading."]
+    return L

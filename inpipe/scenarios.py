@@ -1,0 +1,348 @@
+"""The simulations of the paper's Sec. 4 as named, parameterised scenarios.
+
+Each scenario is a list of runs (plant start values, a controller configuration,
+a horizon, an optional disturbance) and an analysis that turns the runs' results
+into the figures of merit the report sets beside the paper's claims.
+
+Which model, and why
+--------------------
+The paper designs its controllers on the linearization printed as Eq. 33 and
+applies them to "the real nonlinear system" (Eq. 26). With Table 1 as printed
+the nonlinear Eq. 17 does not linearize to Eq. 33 (docs/paper-discrepancies.md),
+so the scenarios use two consistent pairings and say which:
+
+* ``eq33``: plant and design both on Eq. 33 as printed. The paper's own linear
+  model and its own gains (printed or recomputed) meet each other as in Sec. 4.
+  Used for ramp tracking, costs, disturbance and the obstacle bypass.
+* ``lagrange``: plant and design both on the Euler-Lagrange equations re-derived
+  from the paper's Eq. 7-9 and 14, with Table 1. This is the nonlinear plant a
+  domain of attraction is about (a linear plant has an unbounded one).
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from inpipe_control import ControllerConfig
+from inpipe_model import ALPHA_OP, TABLE_1, Parameters
+from inpipe_model.kinematics import hits_wall_region
+
+from . import metrics
+from .master import CosimResult, cosimulate
+
+
+@dataclass(frozen=True)
+class SinDisturbance:
+    """d(t) = (a_m sin(omega t), a_s sin(omega t)) [N.m]: the sin(t) disturbance of Fig. 13."""
+
+    a_m: float = 1.0
+    a_s: float = 0.0
+    omega: float = 1.0
+
+    def __call__(self, t):
+        s = math.sin(self.omega * t)
+        return (self.a_m * s, self.a_s * s)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One co-simulation of a scenario."""
+
+    label: str
+    controller: ControllerConfig
+    t_end: float
+    equations: str = "eq33"
+    params: Parameters = TABLE_1
+    x0: tuple = (0.0, 0.0, ALPHA_OP, 0.0)
+    step: float = 1e-3
+    disturbance: Optional[SinDisturbance] = None
+    tolerance: float = 1e-8
+
+    def plant_start(self) -> dict:
+        d = {k: v for k, v in self.params.as_dict().items()}
+        d.update({"equations": self.equations, "phi_0": self.x0[0], "phi_dot_0": self.x0[1],
+                  "alpha_0": self.x0[2], "alpha_dot_0": self.x0[3], "alpha_op": self.controller.alpha_op})
+        return d
+
+    def controller_start(self) -> dict:
+        return controller_start_values(self.controller)
+
+
+def controller_start_values(c: ControllerConfig) -> dict:
+    """The controller FMU's start values for a :class:`ControllerConfig`."""
+    d = {"law": c.law, "design": c.design, "gains": c.gains, "sample_period": c.sample_period,
+         "reference": c.reference, "phi_slope": c.phi_slope, "alpha_slope": c.alpha_slope,
+         "phi_ref_0": c.phi_ref_0, "alpha_ref_0": c.alpha_ref_start, "ramp_rates": c.ramp_rates,
+         "T_m_max": c.T_m_max, "T_s_max": c.T_s_max, "observer": c.observer, "equations": c.equations,
+         "alpha_op": c.alpha_op}
+    Q = np.asarray(c.Q, dtype=float)
+    R = np.asarray(c.R, dtype=float)
+    Qd = np.diag(Q) if Q.ndim == 2 else Q
+    Rd = np.diag(R) if R.ndim == 2 else R
+    for i in range(4):
+        d[f"Q_{i + 1}{i + 1}"] = float(Qd[i])
+        d[f"pole_{i + 1}"] = float(np.real(c.poles[i]))
+        d[f"observer_pole_{i + 1}"] = float(np.real(c.observer_poles[i]))
+    for i in range(2):
+        d[f"R_{i + 1}{i + 1}"] = float(Rd[i])
+    d.update(c.params.as_dict())
+    return d
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    title: str
+    description: str
+    model_choice: str
+    runs: tuple
+    analysis: str
+    options: dict = field(default_factory=dict)
+
+
+IW4 = Parameters(I_wheel=1e-4)
+
+
+def _cfg(**kw) -> ControllerConfig:
+    return ControllerConfig(**kw)
+
+
+def scenarios(t_scale: float = 1.0) -> dict:
+    """All scenarios; ``t_scale`` shortens every horizon (the tests use a small one)."""
+    T = lambda t: max(0.05, t * t_scale)  # noqa: E731
+    eq33 = "Plant and design on Eq. 33 as printed: the paper's own linear model meets its own gains."
+    return {s.name: s for s in [
+        Scenario(
+            "obstacle", "Fixed versus variable wheel angle: obstacle bypass (Fig. 4-7)",
+            "Two LQR-controlled robots follow phi_ref = 0.05 t (Eq. 41). The fixed-angle robot keeps alpha_ref = "
+            "alpha_op; the variable-angle robot follows alpha_ref = alpha_op + 0.005 t (Eq. 42). An obstacle, a "
+            "patch of the pipe wall (+-0.15 rad, +-2 mm), is placed where the fixed robot's wheel passes at "
+            "60 % of the horizon; the check is whether each helix crosses the patch.",
+            eq33,
+            (Run("fixed angle", _cfg(law="lqr", alpha_slope=0.0), T(60.0)),
+             Run("variable angle", _cfg(law="lqr"), T(60.0))),
+            "obstacle"),
+        Scenario(
+            "ramp", "Ramp tracking, LQR versus pole placement (Eq. 41-45, Fig. 8, 9, 11, 12)",
+            "The ramp of Eq. 41-42 tracked by LQR (Q, R of Eq. 38) and by pole placement (poles of Eq. 34), "
+            "with the gains recomputed on Eq. 33 ('designed') and with the gains printed in Eq. 37 and Eq. 35 "
+            "('printed'); Table 2's pole-placement gain as a fifth run. Costs J of Eq. 44-45.",
+            eq33,
+            (Run("LQR, designed K", _cfg(law="lqr"), T(60.0)),
+             Run("pole placement, designed K", _cfg(law="pole_placement"), T(60.0)),
+             Run("LQR, Eq. 37 K", _cfg(law="lqr", gains="printed"), T(60.0)),
+             Run("pole placement, Eq. 35 K", _cfg(law="pole_placement", gains="printed"), T(60.0)),
+             Run("pole placement, Table 2 K", _cfg(law="pole_placement", gains="table2"), T(60.0))),
+            "ramp"),
+        Scenario(
+            "disturbance", "A sin(t) torque disturbance: LQR versus feedforward (Fig. 13)",
+            "x1d = 0.05 t, x3d = 0.005 t + 5 pi/180 (Fig. 13), with d(t) = sin(t) N.m added to T_m (the paper "
+            "does not say where the disturbance enters; T_m is the torque both laws act through). LQR "
+            "(designed on Eq. 33) against the open-loop computed torque along the reference.",
+            eq33,
+            (Run("LQR", _cfg(law="lqr"), T(30.0), disturbance=SinDisturbance(1.0, 0.0, 1.0)),
+             Run("feedforward", _cfg(law="feedforward"), T(30.0), disturbance=SinDisturbance(1.0, 0.0, 1.0))),
+            "disturbance"),
+        Scenario(
+            "domain", "Domain of attraction (Fig. 10), serial",
+            "The nonlinear plant tracks the ramp of Eq. 41-42 away from the operating point at which both laws "
+            "were designed (alpha_op = 5 deg), until tracking is lost (|e_alpha| > 0.05 rad or |e_phi| > 0.5 rad, "
+            "or the plant reports alpha at 89 deg). The distance z travelled and the time until then are the "
+            "paper's 'domain of attraction' of about 3 m (LQR) and 7 m (pole placement), 90 s and 161 s. "
+            "A grid of initial offsets (phi_0, alpha_0) regulated to the operating point gives the basin.",
+            "Plant and design on the 'lagrange' equations (nonlinear), discrete design at the 1 ms sample "
+            "period: a domain of attraction needs a nonlinear plant, and Eq. 17 as printed with Table 1 is not "
+            "the model Eq. 33 linearizes (docs/paper-discrepancies.md). Once with Table 1 as printed and once "
+            "with I_wheel = 1e-4 kg m^2, the value that makes 1/(Gamma I_wheel) the 3333 printed in Eq. 33.",
+            (Run("LQR", _cfg(law="lqr", equations="lagrange", design="discrete"), T(250.0), equations="lagrange"),
+             Run("pole placement", _cfg(law="pole_placement", equations="lagrange", design="discrete"), T(250.0),
+                 equations="lagrange"),
+             Run("LQR, I_wheel = 1e-4", _cfg(law="lqr", equations="lagrange", design="discrete", params=IW4),
+                 T(250.0), equations="lagrange", params=IW4),
+             Run("pole placement, I_wheel = 1e-4",
+                 _cfg(law="pole_placement", equations="lagrange", design="discrete", params=IW4),
+                 T(250.0), equations="lagrange", params=IW4)),
+            "domain",
+            {"grid_phi": tuple(np.linspace(-2.0, 2.0, 5)), "grid_alpha": tuple(np.radians([-10, -5, 0, 5, 10])),
+             "grid_t_end": T(5.0), "e_alpha_max": 0.05, "e_phi_max": 0.5}),
+    ]}
+
+
+# ------------------------------------------------------------------ running
+def run_one(run: Run, plant_fmu, controller_fmu, csv_path=None, progress=False) -> CosimResult:
+    return cosimulate(plant_fmu, controller_fmu, run.t_end, run.step, plant_start=run.plant_start(),
+                      controller_start=run.controller_start(), tolerance=run.tolerance,
+                      disturbance=run.disturbance, csv_path=csv_path, progress=progress)
+
+
+def _slug(s: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in s.lower()).strip("_")
+
+
+def run_scenario(scn: Scenario, plant_fmu, controller_fmu, out_dir, progress=False) -> dict:
+    """Run every run of ``scn``, write their CSVs into ``out_dir/<name>/`` and return the analysis."""
+    out = Path(out_dir) / scn.name
+    out.mkdir(parents=True, exist_ok=True)
+    results = {}
+    for run in scn.runs:
+        results[run.label] = run_one(run, plant_fmu, controller_fmu, out / f"{_slug(run.label)}.csv", progress)
+    summary = ANALYSES[scn.analysis](scn, results, plant_fmu, controller_fmu, progress)
+    summary["scenario"] = scn.name
+    summary["runs"] = {label: {"ok": r.ok, "message": r.message, "rows": int(r.data.shape[0]),
+                               "wall_time_s": r.wall_time} for label, r in results.items()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    summary["_results"] = results
+    return summary
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, complex):
+        return [o.real, o.imag]
+    raise TypeError(type(o))
+
+
+def states(r: CosimResult) -> np.ndarray:
+    return np.column_stack([r["phi"], r["phi_dot"], r["alpha"], r["alpha_dot"]])
+
+
+def references(r: CosimResult, cfg: ControllerConfig) -> np.ndarray:
+    """The ramp reference at the rows' times (computed here, not read from the controller FMU,
+    so that a third-party controller without reference outputs can be assessed)."""
+    t = r.time - r.time[0]
+    rate_phi = cfg.phi_slope if cfg.ramp_rates == "slopes" else 0.0
+    rate_alpha = cfg.alpha_slope if cfg.ramp_rates == "slopes" else 0.0
+    return np.column_stack([cfg.phi_ref_0 + cfg.phi_slope * t, np.full_like(t, rate_phi),
+                            cfg.alpha_ref_start + cfg.alpha_slope * t, np.full_like(t, rate_alpha)])
+
+
+def run_metrics(run: Run, r: CosimResult) -> dict:
+    """Cost, tracking errors and energy of one run (empty when it produced fewer than 2 rows)."""
+    if r.data.shape[0] < 2:
+        return {}
+    c = run.controller
+    x, t = states(r), r.time
+    u = np.column_stack([r["T_m"] + r["d_T_m"], r["T_s"] + r["d_T_s"]])
+    xr = references(r, c)
+    Q = np.diag(np.asarray(c.Q, dtype=float)) if np.ndim(c.Q) == 1 else np.asarray(c.Q)
+    R = np.diag(np.asarray(c.R, dtype=float)) if np.ndim(c.R) == 1 else np.asarray(c.R)
+    from inpipe_model import make_equations
+
+    u_op = np.array(make_equations(run.equations, run.params, c.alpha_op).hold_torque(c.alpha_op))
+    m = {
+        "J_tracking": metrics.cost_J(t, x, u, Q, R, x_ref=xr, u_ref=u_op),
+        "J_eq44_literal": metrics.cost_J(t, x, u, Q, R),
+        "energy_J": metrics.mechanical_energy(t, r["phi_dot"], r["alpha_dot"], u[:, 0], u[:, 1]),
+        "t_final": float(t[-1]),
+        "z_final": float(r["z"][-1]),
+        "mean_z_dot": float(np.mean(r["z_dot"])),
+    }
+    m.update(metrics.tracking_errors(t, x, xr))
+    m["phi_step"] = metrics.step_metrics(t, x[:, 1] - xr[:, 1])
+    return m
+
+
+# ------------------------------------------------------------------ analyses
+def _analysis_obstacle(scn, results, plant_fmu, controller_fmu, progress):
+    fixed, var = results["fixed angle"], results["variable angle"]
+    out = {"metrics": {k: run_metrics(run, results[run.label]) for k, run in
+                       ((run.label, run) for run in scn.runs)}}
+    if fixed.data.shape[0] < 2 or var.data.shape[0] < 2:
+        out["obstacle"] = None
+        return out
+    k = int(0.6 * (fixed.data.shape[0] - 1))
+    theta = float(np.mod(fixed["phi"][k], 2 * math.pi))
+    z_o = float(fixed["z"][k])
+    region = (theta - 0.15, theta + 0.15, z_o - 0.002, z_o + 0.002)
+    hit_f, kf = hits_wall_region(fixed["phi"], fixed["z"], region)
+    hit_v, kv = hits_wall_region(var["phi"], var["z"], region)
+    out["obstacle"] = {"theta_rad": theta, "z_m": z_o, "region": region, "t_placed_s": float(fixed.time[k]),
+                       "fixed_hits": bool(hit_f), "variable_hits": bool(hit_v),
+                       "variable_first_hit_t": None if kv is None else float(var.time[kv]),
+                       "speed_ratio_mean_z_dot": float(np.mean(var["z_dot"]) / np.mean(fixed["z_dot"]))
+                       if np.mean(fixed["z_dot"]) != 0 else None}
+    return out
+
+
+def _analysis_ramp(scn, results, plant_fmu, controller_fmu, progress):
+    out = {"metrics": {run.label: run_metrics(run, results[run.label]) for run in scn.runs}}
+    from inpipe_control import ControllerCore
+
+    poles = {}
+    for run in scn.runs:
+        core = ControllerCore(run.controller)
+        poles[run.label] = {"K": core.K.tolist(), "closed_loop_poles": [complex(p) for p in core.closed_loop_poles],
+                            "rho_sampled": core.sampled_spectral_radius}
+    out["gains"] = poles
+    return out
+
+
+def _analysis_disturbance(scn, results, plant_fmu, controller_fmu, progress):
+    return {"metrics": {run.label: run_metrics(run, results[run.label]) for run in scn.runs}}
+
+
+def loss_of_tracking(run: Run, r: CosimResult, e_alpha_max: float, e_phi_max: float) -> dict:
+    """First time tracking is lost, and the distance z travelled by then."""
+    if r.data.shape[0] < 2:
+        return {"lost": True, "t_lost_s": 0.0, "z_lost_m": 0.0, "reason": r.message}
+    x = states(r)
+    xr = references(r, run.controller)
+    bad = (np.abs(x[:, 2] - xr[:, 2]) > e_alpha_max) | (np.abs(x[:, 0] - xr[:, 0]) > e_phi_max)
+    if bad.any():
+        k = int(np.argmax(bad))
+        return {"lost": True, "t_lost_s": float(r.time[k]), "z_lost_m": float(r["z"][k]),
+                "alpha_lost_rad": float(x[k, 2]), "reason": "tracking error threshold"}
+    if not r.ok:
+        return {"lost": True, "t_lost_s": float(r.time[-1]), "z_lost_m": float(r["z"][-1]),
+                "alpha_lost_rad": float(x[-1, 2]), "reason": r.message}
+    return {"lost": False, "t_lost_s": None, "z_lost_m": None, "t_end_s": float(r.time[-1]),
+            "z_end_m": float(r["z"][-1]), "reason": "tracked to the end"}
+
+
+def basin_grid(run: Run, plant_fmu, controller_fmu, grid_phi, grid_alpha, t_end, progress=False):
+    """Regulation to the operating point from a grid of initial (phi_0, alpha_0): success map.
+
+    Success: the run completes and |phi - 0| < 1e-2 rad, |alpha - alpha_op| < 1e-3 rad at the end.
+    """
+    cfg = replace(run.controller, phi_slope=0.0, alpha_slope=0.0, ramp_rates="zero", phi_ref_0=0.0,
+                  alpha_ref_0=run.controller.alpha_op)
+    ok = np.zeros((len(grid_alpha), len(grid_phi)), dtype=bool)
+    for i, a0 in enumerate(grid_alpha):
+        for j, p0 in enumerate(grid_phi):
+            r = run_one(replace(run, controller=cfg, t_end=t_end, x0=(float(p0), 0.0, float(ALPHA_OP + a0), 0.0)),
+                        plant_fmu, controller_fmu)
+            ok[i, j] = bool(r.ok and abs(r["phi"][-1]) < 1e-2 and abs(r["alpha"][-1] - cfg.alpha_op) < 1e-3)
+    return ok
+
+
+def _analysis_domain(scn, results, plant_fmu, controller_fmu, progress):
+    o = scn.options
+    out = {"loss_of_tracking": {}, "basin": {}, "metrics": {}}
+    for run in scn.runs:
+        r = results[run.label]
+        out["loss_of_tracking"][run.label] = loss_of_tracking(run, r, o["e_alpha_max"], o["e_phi_max"])
+        out["metrics"][run.label] = run_metrics(run, r)
+        grid = basin_grid(run, plant_fmu, controller_fmu, o["grid_phi"], o["grid_alpha"], o["grid_t_end"],
+                          progress)
+        out["basin"][run.label] = {"grid_phi_rad": list(o["grid_phi"]), "grid_dalpha_rad": list(o["grid_alpha"]),
+                                   "success": grid.tolist(), "fraction": float(grid.mean())}
+    return out
+
+
+ANALYSES = {"obstacle": _analysis_obstacle, "ramp": _analysis_ramp, "disturbance": _analysis_disturbance,
+            "domain": _analysis_domain}
+
+
+def describe(scn: Scenario) -> dict:
+    return {"name": scn.name, "title": scn.title, "description": scn.description, "model": scn.model_choice,
+            "runs": [{"label": r.label, "t_end": r.t_end, "equations": r.equations,
+                      "controller": {k: v for k, v in asdict(r.controller).items() if k != "params"}}
+                     for r in scn.runs]}

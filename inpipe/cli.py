@@ -14,6 +14,10 @@ def _cmd_build(args) -> int:
     return 0
 
 
+#: modules of inpipe that add subcommands with a function register(subparsers)
+EXTRA_COMMAND_MODULES = ("ssp", "regress", "sweep")
+
+
 def _fmus(args):
     """The plant and controller FMUs: the ones given, else freshly built into --build."""
     from .build import build_fmu
@@ -77,6 +81,15 @@ def main(argv=None) -> int:
     _common(r)
     r.add_argument("--only", nargs="*", default=None, help="only these scenarios")
     r.set_defaults(func=_cmd_report)
+    # further commands live in their own modules; each has register(subparsers)
+    import importlib
+
+    for name in EXTRA_COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(f"inpipe.{name}")
+        except ImportError:
+            continue
+        mod.register(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -55,8 +55,8 @@ def _cmd_report(args) -> int:
     return 0
 
 
-def _common(p):
-    p.add_argument("--out", type=Path, default=Path("report"), help="output directory [default: report/]")
+def _common(p, out="report"):
+    p.add_argument("--out", type=Path, default=Path(out), help=f"output directory [default: {out}/]")
     p.add_argument("--plant", type=Path, default=None, help="plant FMU to use instead of building InPipePlant.fmu")
     p.add_argument("--controller", type=Path, default=None,
                    help="controller FMU to use instead of building InPipeController.fmu")
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     b.set_defaults(func=_cmd_build)
     s = sub.add_parser("simulate", help="run one scenario (obstacle, ramp, disturbance, domain)")
     s.add_argument("name")
-    _common(s)
+    _common(s, out="out")
     s.add_argument("--strict", action="store_true", help="exit 1 if any run of the scenario failed")
     s.set_defaults(func=_cmd_simulate)
     r = sub.add_parser("report", help="build the FMUs, run every scenario, write report.md with figures")

@@ -36,12 +36,56 @@ def _cmd_simulate(args) -> int:
         return 2
     plant, controller = _fmus(args)
     s = run_scenario(S[args.name], plant, controller, args.out, progress=not args.quiet)
-    failed = {k: v for k, v in s["runs"].items() if not v["ok"]}
+    unexpected = []
     for label, info in s["runs"].items():
-        status = "ok" if info["ok"] else f"FAILED: {info['message']}"
+        if info["ok"]:
+            status = "ok"
+        elif info["may_fail"]:
+            status = f"failed (a finding of this scenario): {info['message']}"
+        else:
+            status = f"FAILED: {info['message']}"
+            unexpected.append(label)
         print(f"{args.name}: {label}: {info['rows']} rows, {info['wall_time_s']:.1f} s: {status}")
     print(f"results in {Path(args.out) / args.name}")
-    if failed and args.strict:
+    failed = [k for k, v in s["runs"].items() if not v["ok"]]
+    if unexpected or (failed and args.strict):
+        print(f"inpipe simulate: {len(unexpected or failed)} run(s) failed", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _parse_sets(items):
+    """``--set plant.mu=0.3 --set controller.law=lqr`` -> ({"mu": 0.3}, {"law": "lqr"})."""
+    out = {"plant": {}, "controller": {}}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        fmu, dot, name = key.partition(".")
+        if not sep or not dot or fmu not in out or not name:
+            raise SystemExit(f"inpipe run: --set {item!r}: expected plant.NAME=VALUE or controller.NAME=VALUE")
+        v = value
+        for conv in (int, float):
+            try:
+                v = conv(value)
+                break
+            except ValueError:
+                continue
+        if value.lower() in ("true", "false"):
+            v = value.lower() == "true"
+        out[fmu][name] = v
+    return out["plant"], out["controller"]
+
+
+def _cmd_run(args) -> int:
+    from .master import cosimulate
+
+    plant_start, controller_start = _parse_sets(args.set)
+    plant, controller = _fmus(args)
+    res = cosimulate(plant, controller, args.t_end, args.step, plant_start=plant_start,
+                     controller_start=controller_start, tolerance=args.tolerance, coupling=args.coupling,
+                     csv_path=args.out, progress=not args.quiet)
+    print(f"{res.data.shape[0]} rows written to {args.out} ({res.wall_time:.1f} s)")
+    if not res.ok:
+        print(f"inpipe run: co-simulation failed: {res.message}", file=sys.stderr)
         return 1
     return 0
 
@@ -77,6 +121,20 @@ def main(argv=None) -> int:
     _common(s, out="out")
     s.add_argument("--strict", action="store_true", help="exit 1 if any run of the scenario failed")
     s.set_defaults(func=_cmd_simulate)
+    c = sub.add_parser("run", help="one co-simulation of a plant and a controller FMU, results as CSV")
+    c.add_argument("--t-end", type=float, default=10.0, help="stop time [s] (start 0)")
+    c.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    c.add_argument("--tolerance", type=float, default=1e-8, help="relative tolerance for both FMUs")
+    c.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    c.add_argument("--set", action="append", metavar="FMU.NAME=VALUE",
+                   help="start value, e.g. plant.equations=lagrange or controller.law=pole_placement")
+    c.add_argument("--plant", type=Path, default=None, help="plant FMU [default: build InPipePlant.fmu]")
+    c.add_argument("--controller", type=Path, default=None,
+                   help="controller FMU [default: build InPipeController.fmu]")
+    c.add_argument("--build", type=Path, default=Path("build"), help="where FMUs are built [default: build/]")
+    c.add_argument("--out", type=Path, default=Path("run.csv"), help="CSV file [default: run.csv]")
+    c.add_argument("--quiet", action="store_true")
+    c.set_defaults(func=_cmd_run)
     r = sub.add_parser("report", help="build the FMUs, run every scenario, write report.md with figures")
     _common(r)
     r.add_argument("--only", nargs="*", default=None, help="only these scenarios")

@@ -62,6 +62,9 @@ class Run:
     step: float = 1e-3
     disturbance: Optional[SinDisturbance] = None
     tolerance: float = 1e-8
+    #: a failure of this run is a finding (an unstable printed gain, the edge of the domain of
+    #: attraction), not an error of the tooling: ``inpipe simulate`` does not exit non-zero for it
+    may_fail: bool = False
 
     def plant_start(self) -> dict:
         d = {k: v for k, v in self.params.as_dict().items()}
@@ -137,7 +140,7 @@ def scenarios(t_scale: float = 1.0) -> dict:
              Run("pole placement, designed K", _cfg(law="pole_placement"), T(60.0)),
              Run("LQR, Eq. 37 K", _cfg(law="lqr", gains="printed"), T(60.0)),
              Run("pole placement, Eq. 35 K", _cfg(law="pole_placement", gains="printed"), T(60.0)),
-             Run("pole placement, Table 2 K", _cfg(law="pole_placement", gains="table2"), T(60.0))),
+             Run("pole placement, Table 2 K", _cfg(law="pole_placement", gains="table2"), T(60.0), may_fail=True)),
             "ramp"),
         Scenario(
             "disturbance", "A sin(t) torque disturbance: LQR versus feedforward (Fig. 13)",
@@ -159,14 +162,15 @@ def scenarios(t_scale: float = 1.0) -> dict:
             "period: a domain of attraction needs a nonlinear plant, and Eq. 17 as printed with Table 1 is not "
             "the model Eq. 33 linearizes (docs/paper-discrepancies.md). Once with Table 1 as printed and once "
             "with I_wheel = 1e-4 kg m^2, the value that makes 1/(Gamma I_wheel) the 3333 printed in Eq. 33.",
-            (Run("LQR", _cfg(law="lqr", equations="lagrange", design="discrete"), T(250.0), equations="lagrange"),
+            (Run("LQR", _cfg(law="lqr", equations="lagrange", design="discrete"), T(250.0), equations="lagrange",
+                 may_fail=True),
              Run("pole placement", _cfg(law="pole_placement", equations="lagrange", design="discrete"), T(250.0),
-                 equations="lagrange"),
+                 equations="lagrange", may_fail=True),
              Run("LQR, I_wheel = 1e-4", _cfg(law="lqr", equations="lagrange", design="discrete", params=IW4),
-                 T(250.0), equations="lagrange", params=IW4),
+                 T(250.0), equations="lagrange", params=IW4, may_fail=True),
              Run("pole placement, I_wheel = 1e-4",
                  _cfg(law="pole_placement", equations="lagrange", design="discrete", params=IW4),
-                 T(250.0), equations="lagrange", params=IW4)),
+                 T(250.0), equations="lagrange", params=IW4, may_fail=True)),
             "domain",
             {"grid_phi": tuple(np.linspace(-2.0, 2.0, 5)), "grid_alpha": tuple(np.radians([-10, -5, 0, 5, 10])),
              "grid_t_end": T(5.0), "e_alpha_max": 0.05, "e_phi_max": 0.5}),
@@ -193,8 +197,10 @@ def run_scenario(scn: Scenario, plant_fmu, controller_fmu, out_dir, progress=Fal
         results[run.label] = run_one(run, plant_fmu, controller_fmu, out / f"{_slug(run.label)}.csv", progress)
     summary = ANALYSES[scn.analysis](scn, results, plant_fmu, controller_fmu, progress)
     summary["scenario"] = scn.name
+    may_fail = {run.label: run.may_fail for run in scn.runs}
     summary["runs"] = {label: {"ok": r.ok, "message": r.message, "rows": int(r.data.shape[0]),
-                               "wall_time_s": r.wall_time} for label, r in results.items()}
+                               "wall_time_s": r.wall_time, "may_fail": may_fail[label]}
+                       for label, r in results.items()}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
     summary["_results"] = results
     return summary

@@ -83,6 +83,13 @@ def fig_tracking(summary, scn, out: Path, name: str, runs=None) -> list:
     res = summary["_results"]
     byl = {r.label: r for r in scn.runs}
     fig, ax = plt.subplots(2, 3, figsize=(15, 7.5))
+    spans = {}  # axis -> (lo, hi) over the runs that completed, so a diverging run cannot hide them
+
+    def keep(a, y, ok):
+        if ok and np.size(y):
+            lo, hi = spans.get(a, (np.inf, -np.inf))
+            spans[a] = (min(lo, float(np.min(y))), max(hi, float(np.max(y))))
+
     for label, r in res.items():
         if runs is not None and label not in runs:
             continue
@@ -90,6 +97,11 @@ def fig_tracking(summary, scn, out: Path, name: str, runs=None) -> list:
             continue
         x = states(r)
         xr = references(r, byl[label].controller)
+        if not r.ok:
+            label = f"{label} (failed at t = {r.time[-1]:.3g} s)"
+        for a, y in (((0, 0), x[:, 0]), ((0, 1), np.degrees(x[:, 2])), ((0, 2), r["z"] * 1e3),
+                     ((1, 0), x[:, 0] - xr[:, 0]), ((1, 1), x[:, 2] - xr[:, 2]), ((1, 2), r["T_m"])):
+            keep(a, y, r.ok)
         ax[0, 0].plot(r.time, x[:, 0], label=label)
         ax[0, 1].plot(r.time, np.degrees(x[:, 2]), label=label)
         ax[0, 2].plot(np.mod(x[:, 0], 2 * math.pi), r["z"] * 1e3, ".", ms=1, label=label)
@@ -101,6 +113,9 @@ def fig_tracking(summary, scn, out: Path, name: str, runs=None) -> list:
         xr = references(first, scn.runs[0].controller)
         ax[0, 0].plot(first.time, xr[:, 0], "k--", lw=0.8, label="reference")
         ax[0, 1].plot(first.time, np.degrees(xr[:, 2]), "k--", lw=0.8, label="reference")
+    for (i, j), (lo, hi) in spans.items():
+        pad = 0.05 * (hi - lo) if hi > lo else max(abs(hi), 1e-12)
+        ax[i, j].set_ylim(lo - pad, hi + pad)
     ax[0, 0].set(xlabel="t [s]", ylabel="phi [rad]", title="x1 (Fig. 9a)")
     ax[0, 1].set(xlabel="t [s]", ylabel="alpha [deg]", title="x3 (Fig. 9b)")
     ax[0, 2].set(xlabel="phi mod 2 pi [rad]", ylabel="z [mm]", title="path on the wall (Fig. 8)")

@@ -20,7 +20,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 
 from inpipe_control import ConfigError, ControllerConfig, ControllerCore, DesignError, SampleError
 from inpipe_control import OBSERVER_POLES, POLES_EQ34, Q_EQ38, R_EQ38
-from inpipe_fmi import Var, finish_model_description, log_error, log_warning, register_all
+from inpipe_fmi import Var, fail_fatally, finish_model_description, log_error, log_warning, register_all
 from inpipe_model import ALPHA_OP, PARAMETER_INFO, TABLE_1, ParameterError, Parameters
 
 _T1 = TABLE_1.as_dict()
@@ -155,13 +155,11 @@ class InPipeController(Fmi2Slave):
         try:
             core = ControllerCore(self._config(), t0=self._t0)
         except (ConfigError, DesignError, ParameterError, ValueError, TypeError) as e:
-            log_error(self, f"invalid parameter: {e}")
-            raise
+            fail_fatally(self, f"invalid parameter: {e}")
         try:
             u, x_hat, x_ref = core.evaluate(self._t0, *self._measured(), ext_ref=self._ext_ref())
         except SampleError as e:
-            log_error(self, f"invalid input at the start time: {e}")
-            raise
+            fail_fatally(self, f"invalid input at the start time: {e}")
         self._core = core
         for i in range(2):
             for j in range(4):
@@ -200,6 +198,9 @@ class InPipeController(Fmi2Slave):
                 core.sample(current_time, *self._measured(), ext_ref=self._ext_ref())
             except SampleError as e:
                 log_error(self, f"sample at t = {current_time:.9g} s refused: {e}")
+                return False
+            except Exception as e:  # a defect, not bad input: never let it escape into pythonfmu
+                log_error(self, f"sample at t = {current_time:.9g} s failed unexpectedly: {type(e).__name__}: {e}")
                 return False
             self._publish(core.u, core.x_hat, core.x_ref)
         return True

@@ -9,7 +9,7 @@ import math
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
 
-from inpipe_fmi import Var, finish_model_description, log_error, register_all, tolerance_from_setup
+from inpipe_fmi import Var, fail_fatally, finish_model_description, log_error, register_all, tolerance_from_setup
 from inpipe_model import ALPHA_OP, PARAMETER_INFO, TABLE_1, ParameterError, Parameters, Plant
 from inpipe_model.integrator import DEFAULT_RTOL, IntegrationError
 from inpipe_model.plant import InputError
@@ -76,8 +76,7 @@ class InPipePlant(Fmi2Slave):
         try:
             self._rtol = tolerance_from_setup(tolerance, DEFAULT_RTOL)
         except ValueError as e:
-            log_error(self, str(e))
-            raise
+            fail_fatally(self, str(e))
 
     def enter_initialization_mode(self):
         self._outputs_from_start_values()
@@ -91,8 +90,7 @@ class InPipePlant(Fmi2Slave):
                 alpha_op=self.alpha_op, rtol=self._rtol, alpha_max=self.alpha_max,
                 t0=self._t0, method=self.integrator)
         except (ParameterError, ValueError, TypeError) as e:
-            log_error(self, f"invalid parameter: {e}")
-            raise
+            fail_fatally(self, f"invalid parameter: {e}")
         self._publish()
 
     def do_step(self, current_time, step_size):
@@ -108,6 +106,9 @@ class InPipePlant(Fmi2Slave):
             state = "" if e.y is None else (
                 " state (phi, phi_dot, alpha, alpha_dot, z) = (" + ", ".join(f"{v:.9g}" for v in e.y) + ")")
             log_error(self, f"step [{current_time:.9g}, {current_time + step_size:.9g}] s failed: {e};{state}")
+            return False
+        except Exception as e:  # a defect, not bad input: still never let it escape into pythonfmu
+            log_error(self, f"step at t = {current_time:.9g} s failed unexpectedly: {type(e).__name__}: {e}")
             return False
         self._publish()
         return True

@@ -5,7 +5,9 @@ kept per instance so that a failure can be reported with the FMU's own message.
 """
 from __future__ import annotations
 
+import atexit
 import shutil
+import tempfile
 from ctypes import byref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +19,29 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy import calloc, free
 
 _STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+
+# One extraction per FMU file (path, size, mtime) for the life of the process, and the FMU's
+# shared library is never unloaded: a pythonfmu binary keeps interpreter state (thread and GIL
+# bookkeeping) that must outlive its instances, and dlclose-ing it while the interpreter runs
+# corrupted the heap (a segfault in the garbage collector several tests later). Re-opening the same
+# path returns the already loaded library, so repeated runs cost no extra memory.
+_EXTRACTED: dict = {}
+_EXTRACT_ROOT = None
+
+
+def _extracted(path: Path) -> str:
+    global _EXTRACT_ROOT
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    d = _EXTRACTED.get(key)
+    if d is None:
+        if _EXTRACT_ROOT is None:
+            _EXTRACT_ROOT = tempfile.mkdtemp(prefix="inpipe_fmus_")
+            atexit.register(shutil.rmtree, _EXTRACT_ROOT, True)
+        d = extract(str(path), unzipdir=tempfile.mkdtemp(dir=_EXTRACT_ROOT))
+        _EXTRACTED[key] = d
+    return d
 
 
 class FmuError(RuntimeError):
@@ -76,7 +101,7 @@ class Slave:
         self.md = read_model_description(str(self.path))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.log = FmuLog(echo=echo_log)
-        self._unzip = extract(str(self.path))
+        self._unzip = _extracted(self.path)
         self._fmu = None
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self.log)
@@ -169,7 +194,7 @@ class Slave:
         self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
 
     def free(self) -> None:
-        """Terminate and free the instance and its extracted files (idempotent)."""
+        """Terminate and free the instance (idempotent). The shared library stays loaded (see above)."""
         f, self._fmu = self._fmu, None
         if f is not None:
             try:
@@ -177,12 +202,9 @@ class Slave:
             except Exception:
                 pass
             try:
-                f.freeInstance()
+                f.fmi2FreeInstance(f.component)
             except Exception:
                 pass
-        if self._unzip:
-            shutil.rmtree(self._unzip, ignore_errors=True)
-            self._unzip = None
 
     def __enter__(self):
         return self

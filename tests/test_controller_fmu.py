@@ -81,7 +81,12 @@ class Instance:
             self.fmu.terminate()
         except FMICallException:
             pass
-        self.fmu.freeInstance()
+        self.release()
+
+    def release(self):
+        # free the instance but keep the shared library loaded: unloading a pythonfmu binary while the
+        # interpreter runs is unsafe (see inpipe/fmi_host.py)
+        self.fmu.fmi2FreeInstance(self.fmu.component)
 
 
 def run_loop(plant_path, ctrl_path, plant_start, ctrl_start, n_steps, h=TS):
@@ -325,7 +330,7 @@ def test_bad_parameter_is_refused_at_initialization(controller_fmu, name, value,
             c.fmu.exitInitializationMode()
         assert any("invalid parameter" in m and match in m for m in c.errors())
     finally:
-        c.fmu.freeInstance()
+        c.release()
 
 
 def test_step_larger_than_sample_period_is_refused(controller_fmu):

@@ -196,3 +196,19 @@ def test_bad_parameters_rejected_at_initialization(plant_fmu, start, name):
     with pytest.raises(FmuError, match="fmi2ExitInitializationMode") as ei:
         Slave(plant_fmu, "plant", start_values=start)
     assert name in str(ei.value)
+
+
+def test_repeated_initialization_failures_leave_the_interpreter_sound(plant_fmu):
+    """pythonfmu releases the slave's references twice after an exception (see inpipe_fmi); without the
+    compensation this loop freed live objects and the garbage collector crashed the process."""
+    import gc
+
+    for k in range(20):
+        with pytest.raises(FmuError, match="mu = -1"):
+            Slave(plant_fmu, f"bad{k}", start_values={"mu": -1.0})
+        gc.collect()
+    junk = [{"k": [i] * 10} for i in range(20000)]  # reuse the freed memory, then walk it
+    gc.collect()
+    assert len(junk) == 20000
+    with _slave(plant_fmu, equations="eq33") as s:  # and the FMU still works
+        s.do_step(0.0, 1e-3)

@@ -13,6 +13,7 @@ at the start of the failed step; invalid parameters raise at initialization
 """
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 from typing import Any, Optional
@@ -131,6 +132,25 @@ def finish_model_description(root: Element, table) -> Element:
         for v in sorted(init, key=lambda v: index[v.name]):
             SubElement(iu, "Unknown", {"index": str(index[v.name])})
     return root
+
+
+# pythonfmu 0.7's C++ wrapper answers a Python exception from a slave method with fmi2Fatal, and on
+# the way releases its references to the slave instance, its class and its log queue; freeing the
+# instance later releases them a second time. That double release frees live objects and corrupts
+# the interpreter's heap (seen as a segfault in the garbage collector, tests later). Every exception
+# this project raises through pythonfmu therefore first adds one reference to each of the three
+# objects. It must be a bare reference (Py_IncRef), not an entry in a Python container: a container
+# would keep a pointer to the object after pythonfmu's second release has freed it.
+def _compensate_pythonfmu_release(slave) -> None:
+    for obj in (slave, type(slave), slave.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+
+
+def fail_fatally(slave, message: str, exc_type=ValueError):
+    """Log ``message`` at error level and raise, so that pythonfmu returns fmi2Fatal safely."""
+    log_error(slave, message)
+    _compensate_pythonfmu_release(slave)
+    raise exc_type(message)
 
 
 def log_error(slave, message: str) -> None:

@@ -29,10 +29,6 @@ _STATE = (("phi", "rad", "x1: hull rotation angle"), ("phi_dot", "rad/s", "x2: h
 _X0 = {"phi": 0.0, "phi_dot": 0.0, "alpha": ALPHA_OP, "alpha_dot": 0.0}
 #: units of the gain entries: K_i1, K_i3 act on angles, K_i2, K_i4 on rates
 _K_UNITS = ("N.m/rad", "N.m.s/rad", "N.m/rad", "N.m.s/rad")
-#: base units of the units this adapter adds to those inpipe_fmi knows
-_EXTRA_BASE_UNITS = {"N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-                     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}}
-
 VARIABLES = tuple(
     Var(n, "Real", "input", _X0[n], u, f"measured {d}, sampled at each sample instant") for n, u, d in _STATE
 ) + tuple(
@@ -136,16 +132,7 @@ class InPipeController(Fmi2Slave):
 
     # ------------------------------------------------------------ XML
     def to_xml(self, model_options=dict()):
-        root = finish_model_description(super().to_xml(model_options), VARIABLES)
-        for real in root.iter("Real"):  # XML Schema spells infinities INF / -INF
-            start = real.get("start")
-            if start in ("inf", "-inf"):
-                real.set("start", start.upper())
-        for unit in root.iter("Unit"):
-            exps = _EXTRA_BASE_UNITS.get(unit.get("name"))
-            if exps and unit.find("BaseUnit") is None:
-                unit.append(unit.makeelement("BaseUnit", {k: str(e) for k, e in exps.items()}))
-        return root
+        return finish_model_description(super().to_xml(model_options), VARIABLES)
 
     # ------------------------------------------------------ lifecycle
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):

@@ -37,6 +37,8 @@ BASE_UNITS = {
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
     "J": {"kg": 1, "m": 2, "s": -2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
     "1": {},
 }
 
@@ -90,6 +92,10 @@ def finish_model_description(root: Element, table) -> Element:
     """
     by_name = {v.name: v for v in table}
     svs = root.find("ModelVariables").findall("ScalarVariable")
+    for real in root.iter("Real"):  # XML Schema spells the infinities INF and -INF; Python writes inf
+        start = real.get("start")
+        if start in ("inf", "-inf"):
+            real.set("start", start.upper())
     index = {sv.get("name"): i + 1 for i, sv in enumerate(svs)}
     used = []
     for sv in svs:

@@ -132,7 +132,8 @@ class Slave:
         try:
             return fn(*args, **kwargs)
         except (FMICallException, Exception) as e:
-            msgs = [r.message for r in self.log.problems()]
+            recs = self.log.problems()
+            msgs = [r.message for r in recs if r.status != "WARNING"] or [r.message for r in recs]
             detail = "; ".join(msgs[-3:]) if msgs else str(e)
             raise FmuError(f"{self.instance_name}: {what} failed: {detail}", self.instance_name, msgs) from e
 

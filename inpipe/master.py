@@ -182,7 +182,8 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
             ex = cf.getReal(c_ex) if c_ex else []
             rows.append([t, *y, *u, 0.0, 0.0, *ex])
         except Exception as e:  # an FMU call failed: keep what was computed
-            msgs = [r.message for r in plant.log.problems()] + [r.message for r in controller.log.problems()]
+            recs = plant.log.problems() + controller.log.problems()
+            msgs = [r.message for r in recs if r.status != "WARNING"] or [r.message for r in recs]
             ok = False
             message = f"t = {t0 + k * step:.9g} s: " + ("; ".join(msgs[-3:]) if msgs else str(e))
         finally:

@@ -149,7 +149,8 @@ def scenarios(t_scale: float = 1.0) -> dict:
             "(designed on Eq. 33) against the open-loop computed torque along the reference.",
             eq33,
             (Run("LQR", _cfg(law="lqr"), T(30.0), disturbance=SinDisturbance(1.0, 0.0, 1.0)),
-             Run("feedforward", _cfg(law="feedforward"), T(30.0), disturbance=SinDisturbance(1.0, 0.0, 1.0))),
+             Run("feedforward", _cfg(law="feedforward"), T(30.0), disturbance=SinDisturbance(1.0, 0.0, 1.0),
+                 may_fail=True)),
             "disturbance"),
         Scenario(
             "domain", "Domain of attraction (Fig. 10), serial",

@@ -24,6 +24,11 @@ def _fmus(args):
 
     plant = args.plant or build_fmu("InPipePlant", args.build)
     controller = args.controller or build_fmu("InPipeController", args.build)
+    if args.plant or args.controller:
+        from . import scenarios
+
+        scenarios.THIRD_PARTY["ignore_unknown_start"] = True
+        print("inpipe: a third-party FMU is used: start values it does not have are skipped", file=sys.stderr)
     return plant, controller
 
 

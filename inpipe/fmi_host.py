@@ -92,14 +92,21 @@ class Slave:
         Relative tolerance for fmi2SetupExperiment.
     start_time : float
         Start time [s].
+    ignore_unknown : bool
+        Skip start values for variables the FMU does not have (listed in ``ignored``) instead of
+        raising; for third-party FMUs that implement only the interface of shared/INTERFACE.md.
     """
 
     def __init__(self, path, instance_name: str, start_values=None, tolerance=None, start_time=0.0,
-                 echo_log=False):
+                 echo_log=False, ignore_unknown=False):
         self.path = Path(path)
         self.instance_name = instance_name
         self.md = read_model_description(str(self.path))
         self.vars = {v.name: v for v in self.md.modelVariables}
+        #: start values this FMU does not have, skipped because ``ignore_unknown`` was given
+        self.ignored = sorted(n for n in (start_values or {}) if n not in self.vars) if ignore_unknown else []
+        if self.ignored:
+            start_values = {k: v for k, v in start_values.items() if k in self.vars}
         self.log = FmuLog(echo=echo_log)
         self._unzip = _extracted(self.path)
         self._fmu = None
@@ -148,7 +155,7 @@ class Slave:
         groups = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], []), "String": ([], [])}
         for name, value in values.items():
             if name not in self.vars:
-                raise KeyError(f"{self.path.name} has no variable {name!r}")
+                raise FmuError(f"{self.instance_name}: {self.path.name} has no variable {name!r}", self.instance_name)
             v = self.vars[name]
             groups[v.type][0].append(v.valueReference)
             groups[v.type][1].append(value)

@@ -97,7 +97,7 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
                plant_start: Optional[dict] = None, controller_start: Optional[dict] = None,
                tolerance: Optional[float] = 1e-8, disturbance: Optional[Callable] = None,
                coupling: str = "gauss-seidel", csv_path=None, progress: bool = False,
-               plant_outputs=PLANT_OUTPUTS) -> CosimResult:
+               plant_outputs=PLANT_OUTPUTS, ignore_unknown_start: bool = False) -> CosimResult:
     """Run the closed loop from t0 to t_end with a fixed communication step.
 
     Parameters
@@ -119,6 +119,9 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
         Where to write the results (also written when an FMU fails).
     progress : bool
         Show a progress bar (tqdm).
+    ignore_unknown_start : bool
+        Skip start values an FMU does not have (a third-party FMU with only the interface
+        variables); the skipped names are in ``result.meta["ignored_start_values"]``.
 
     Returns
     -------
@@ -137,8 +140,10 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
     extra = []
     t_loop = time.perf_counter()
     try:
-        plant = Slave(plant_fmu, "plant", start_values=plant_start, tolerance=tolerance, start_time=t0)
-        controller = _controller_after_plant(controller_fmu, plant, controller_start, tolerance, t0)
+        plant = Slave(plant_fmu, "plant", start_values=plant_start, tolerance=tolerance, start_time=t0,
+                      ignore_unknown=ignore_unknown_start)
+        controller = _controller_after_plant(controller_fmu, plant, controller_start, tolerance, t0,
+                                             ignore_unknown_start)
         extra = [v.name for v in controller.md.modelVariables
                  if v.causality == "output" and v.name not in TORQUES]
         names = ["time", *plant_outputs, *TORQUES, *(f"d_{n}" for n in TORQUES)] + [
@@ -200,13 +205,15 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
     data = np.array(rows, dtype=float).reshape(-1, len(names))
     res = CosimResult(names=names, data=data, ok=ok, message=message, wall_time=wall,
                       meta={"step": step, "t0": t0, "t_end": t_end, "coupling": coupling,
-                            "plant_fmu": str(plant_fmu), "controller_fmu": str(controller_fmu)})
+                            "plant_fmu": str(plant_fmu), "controller_fmu": str(controller_fmu),
+                            "ignored_start_values": {"plant": plant.ignored if plant else [],
+                                                     "controller": controller.ignored if controller else []}})
     if csv_path is not None:
         res.write_csv(csv_path)
     return res
 
 
-def _controller_after_plant(controller_fmu, plant, controller_start, tolerance, t0):
+def _controller_after_plant(controller_fmu, plant, controller_start, tolerance, t0, ignore_unknown=False):
     """Instantiate the controller with the plant's initial outputs as its inputs.
 
     The controller's outputs are then valid at t0 (computed on leaving initialization
@@ -216,7 +223,8 @@ def _controller_after_plant(controller_fmu, plant, controller_start, tolerance, 
     start = dict(controller_start or {})
     for n in STATE:
         start.setdefault(n, y0[n])
-    return Slave(controller_fmu, "controller", start_values=start, tolerance=tolerance, start_time=t0)
+    return Slave(controller_fmu, "controller", start_values=start, tolerance=tolerance, start_time=t0,
+                 ignore_unknown=ignore_unknown)
 
 
 def _progress(total):

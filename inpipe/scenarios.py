@@ -179,10 +179,16 @@ def scenarios(t_scale: float = 1.0) -> dict:
 
 
 # ------------------------------------------------------------------ running
+#: set by callers that run someone else's FMUs (``--plant``/``--controller``): skip the start values
+#: an FMU does not have (our controller's law/design parameters mean nothing to a third-party one)
+THIRD_PARTY = {"ignore_unknown_start": False}
+
+
 def run_one(run: Run, plant_fmu, controller_fmu, csv_path=None, progress=False) -> CosimResult:
     return cosimulate(plant_fmu, controller_fmu, run.t_end, run.step, plant_start=run.plant_start(),
                       controller_start=run.controller_start(), tolerance=run.tolerance,
-                      disturbance=run.disturbance, csv_path=csv_path, progress=progress)
+                      disturbance=run.disturbance, csv_path=csv_path, progress=progress,
+                      ignore_unknown_start=THIRD_PARTY["ignore_unknown_start"])
 
 
 def _slug(s: str) -> str:

@@ -80,3 +80,13 @@ def test_bad_arguments(plant_fmu, constant):
 def test_failure_at_initialization_is_reported(plant_fmu, constant):
     res = cosimulate(plant_fmu, constant, t_end=0.1, plant_start={"mu": -1.0})
     assert not res.ok and "mu = -1" in res.message and res.data.shape[0] == 0
+
+
+def test_third_party_fmu_without_our_parameters(plant_fmu, constant):
+    # the ConstantTorque double has none of our controller's parameters: strict by default ...
+    res = cosimulate(plant_fmu, constant, t_end=0.01, controller_start={"law": "lqr", **HOLD_EQ33})
+    assert not res.ok and "has no variable 'law'" in res.message
+    # ... and skipped, listed, on request
+    res = cosimulate(plant_fmu, constant, t_end=0.01, controller_start={"law": "lqr", **HOLD_EQ33},
+                     ignore_unknown_start=True)
+    assert res.ok and res.meta["ignored_start_values"]["controller"] == ["law"]

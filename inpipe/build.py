@@ -88,6 +88,16 @@ def build_fmu(name: str, out_dir: Path | str = REPO / "build") -> Path:
 
 
 def build_all(out_dir: Path | str = REPO / "build", names=None) -> list:
-    """Build every FMU (or those in ``names``); returns their paths."""
+    """Build every FMU (or those in ``names``); returns their paths.
+
+    When both FMUs are built, InPipeSystem.ssp (inpipe.ssp.build_ssp) is written beside
+    them and its path is the last of the list.
+    """
     names = list(FMUS) if names is None else list(names)
-    return [build_fmu(n, out_dir) for n in names]
+    paths = [build_fmu(n, out_dir) for n in names]
+    built = dict(zip(names, paths))
+    if "InPipePlant" in built and "InPipeController" in built:
+        from .ssp import build_ssp
+
+        paths.append(build_ssp(out_dir, built["InPipePlant"], built["InPipeController"]))
+    return paths

@@ -1,0 +1,773 @@
+"""The closed loop as an SSP 1.0 package (InPipeSystem.ssp), and running it in libcosim.
+
+Layout of the archive (a zip, SSP 1.0 Sec. "SSP archive")::
+
+    SystemStructure.ssd              the system: components "plant" and "controller",
+                                     six connections, the default experiment
+    resources/InPipePlant.fmu        the plant FMU (or whichever plant was given)
+    resources/InPipeController.fmu   the controller FMU (or whichever controller was given)
+    resources/InPipeParameters.ssv   ONE value of each shared parameter (SHARED_PARAMETERS)
+
+Connections (names of shared/INTERFACE.md): plant.phi, phi_dot, alpha, alpha_dot ->
+controller inputs of the same names; controller.T_m, T_s -> plant inputs of the same names.
+
+Parameters: both components carry one ParameterBinding whose source is the same file,
+resources/InPipeParameters.ssv, so the Table 1 values, ``alpha_op`` and ``equations`` exist
+once and feed both FMUs (the plant simulates and the controller designs on the same model).
+SSP 1.0 applies a parameter to a component only where a variable of that name exists, and
+ignores the rest. Everything else (initial state, control law, ...) keeps the FMUs' start
+values; change it with further bindings in a tool of your own, or per run with
+``run_libcosim(..., initial_values=...)``. Each component has exactly one binding because
+libcosim applies only the first ParameterBinding of a component (ssp_loader.cpp uses
+``parameterSets[0]`` for the default set).
+
+Default experiment: ``startTime``/``stopTime`` attributes of ssd:DefaultExperiment; SSP 1.0
+has no step size attribute, so the step goes into the annotation libcosim reads, of type
+``com.opensimulationplatform`` (namespace OSP_NS, prefix ``osp``)::
+
+    <ssc:Annotation type="com.opensimulationplatform">
+      <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.001"/></osp:Algorithm>
+    </ssc:Annotation>
+
+libcosim reads the SSD with boost::property_tree, which matches element names literally, so
+the prefixes ``ssd``, ``ssc``, ``ssv`` and ``osp`` are part of the contract and are used here.
+
+libcosim's fixed-step algorithm steps every FMU from the values exchanged at t_k (in parallel
+threads) and transfers outputs after the step: the coupling ``coupling="jacobi"`` of
+:func:`inpipe.master.cosimulate`, one step of delay from controller to plant.
+
+Validation: :func:`validate_ssp` checks the SSD and the SSV files against the normative SSP
+1.0 XML schemas shipped in inpipe/schemas/ssp-1.0 (see the README there; needs lxml).
+"""
+from __future__ import annotations
+
+import math
+import sys
+import zipfile
+from pathlib import Path
+from typing import Optional
+from xml.etree import ElementTree as ET
+
+from inpipe_model import ALPHA_OP, PARAMETER_INFO, TABLE_1
+
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+#: namespace of the OSP annotations (libcosim's own SSP test data uses it)
+OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
+PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS}
+
+SCHEMA_DIR = Path(__file__).resolve().parent / "schemas" / "ssp-1.0"
+
+#: plant parameters that both FMUs carry: Table 1 (shared/INTERFACE.md order), alpha_op, equations
+SHARED_PARAMETERS = tuple(name for name, *_ in PARAMETER_INFO) + ("alpha_op", "equations")
+#: plant outputs fed to the controller inputs of the same name
+PLANT_TO_CONTROLLER = ("phi", "phi_dot", "alpha", "alpha_dot")
+#: controller outputs fed to the plant inputs of the same name
+CONTROLLER_TO_PLANT = ("T_m", "T_s")
+#: plant outputs exposed as connectors (connected or not)
+PLANT_OUTPUTS = ("phi", "phi_dot", "alpha", "alpha_dot", "z", "z_dot")
+
+PLANT, CONTROLLER = "plant", "controller"
+SSD_NAME = "SystemStructure.ssd"
+SSV_NAME = "resources/InPipeParameters.ssv"
+#: default experiment: the ramp of Eq. 41-42 over the 60 s of the paper's Fig. 8-9 [s]
+DEFAULT_START_TIME = 0.0
+DEFAULT_STOP_TIME = 60.0
+#: communication step = the controller's sample period (Sec. 4) [s]
+DEFAULT_STEP_SIZE = 1e-3
+
+_FIXED_ZIP_TIME = (2020, 1, 1, 0, 0, 0)  # reproducible archives
+
+
+# --------------------------------------------------------------------- values
+def shared_parameter_values(params=TABLE_1, alpha_op: float = ALPHA_OP, equations: str = "eq33") -> dict:
+    """The shared parameters, name -> value, in :data:`SHARED_PARAMETERS` order.
+
+    Parameters
+    ----------
+    params : inpipe_model.Parameters
+        Table 1 values [units of Table 1]; default Table 1 as printed.
+    alpha_op : float
+        Operating point wheel angle [rad]; 5 deg.
+    equations : {"paper", "lagrange", "eq33"}
+        Model of both FMUs (shared/INTERFACE.md); default ``"eq33"`` as both FMUs' start value.
+    """
+    d = dict(params.as_dict())
+    d["alpha_op"] = float(alpha_op)
+    d["equations"] = str(equations)
+    return {k: d[k] for k in SHARED_PARAMETERS}
+
+
+def _format_value(kind: str, value) -> str:
+    if kind == "Real":
+        v = float(value)
+        if math.isinf(v):
+            return "INF" if v > 0 else "-INF"
+        if math.isnan(v):
+            return "NaN"
+        return repr(v)
+    if kind == "Integer":
+        if isinstance(value, bool) or int(value) != value:
+            raise ValueError(f"{value!r}: expected an integer")
+        return str(int(value))
+    if kind == "Boolean":
+        return "true" if bool(value) else "false"
+    return str(value)
+
+
+def _kind_of(value) -> str:
+    if isinstance(value, bool):
+        return "Boolean"
+    if isinstance(value, int):
+        return "Integer"
+    if isinstance(value, float):
+        return "Real"
+    if isinstance(value, str):
+        return "String"
+    raise TypeError(f"{value!r}: expected a bool, int, float or str")
+
+
+# ------------------------------------------------------------------ interface
+def _variables(md) -> dict:
+    return {v.name: v for v in md.modelVariables}
+
+
+def fmu_role(md) -> Optional[str]:
+    """``"plant"`` or ``"controller"`` from the interface variables of shared/INTERFACE.md, else None.
+
+    A plant has the inputs T_m, T_s and the outputs phi, phi_dot, alpha, alpha_dot; a
+    controller the inputs phi, phi_dot, alpha, alpha_dot and the outputs T_m, T_s.
+    """
+    v = _variables(md)
+
+    def has(names, causality):
+        return all(n in v and v[n].causality == causality for n in names)
+
+    if has(CONTROLLER_TO_PLANT, "input") and has(PLANT_TO_CONTROLLER, "output"):
+        return PLANT
+    if has(PLANT_TO_CONTROLLER, "input") and has(CONTROLLER_TO_PLANT, "output"):
+        return CONTROLLER
+    return None
+
+
+def check_interface(md, role: str, source="") -> None:
+    """Raise ValueError naming every interface variable of ``role`` that ``md`` lacks or has wrong."""
+    v = _variables(md)
+    want = {PLANT: [(n, "input") for n in CONTROLLER_TO_PLANT] + [(n, "output") for n in PLANT_TO_CONTROLLER],
+            CONTROLLER: [(n, "input") for n in PLANT_TO_CONTROLLER] + [(n, "output") for n in CONTROLLER_TO_PLANT]}
+    problems = []
+    for name, causality in want[role]:
+        if name not in v:
+            problems.append(f"no variable {name!r} (expected a Real {causality})")
+        elif v[name].causality != causality or v[name].type != "Real":
+            problems.append(f"{name!r} is a {v[name].type} {v[name].causality}, expected a Real {causality}")
+    if problems:
+        raise ValueError(f"{source or md.modelName}: not a {role} of shared/INTERFACE.md: " + "; ".join(problems))
+
+
+# ------------------------------------------------------------------ XML parts
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{PREFIXES[prefix]}}}{tag}"
+
+
+def _register_prefixes() -> None:
+    for p, ns in PREFIXES.items():
+        ET.register_namespace(p, ns)
+
+
+def _units_element(parent_prefix: str, units: list, unit_defs: dict):
+    """ssd:Units / ssv:Units with the base units of the FMUs' UnitDefinitions."""
+    el = ET.Element(_q(parent_prefix, "Units"))
+    for name in units:
+        u = ET.SubElement(el, _q("ssc", "Unit"), {"name": name})
+        bu = unit_defs.get(name)
+        attrs = {}
+        if bu is not None:
+            for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"):
+                e = int(getattr(bu, k, 0) or 0)
+                if e:
+                    attrs[k] = str(e)
+            if float(getattr(bu, "factor", 1.0)) != 1.0:
+                attrs["factor"] = repr(float(bu.factor))
+            if float(getattr(bu, "offset", 0.0)) != 0.0:
+                attrs["offset"] = repr(float(bu.offset))
+        ET.SubElement(u, _q("ssc", "BaseUnit"), attrs)
+    return el
+
+
+def _unit_defs(*mds) -> dict:
+    out = {}
+    for md in mds:
+        for u in getattr(md, "unitDefinitions", None) or []:
+            out.setdefault(u.name, u.baseUnit)
+    return out
+
+
+def parameter_set_xml(values: dict, kinds: dict, units: dict, unit_defs: dict, name: str) -> ET.ElementTree:
+    """An ssv:ParameterSet (SSP 1.0) of ``values`` with SSV types ``kinds`` and ``units`` per name."""
+    _register_prefixes()
+    root = ET.Element(_q("ssv", "ParameterSet"), {"version": "1.0", "name": name})
+    params = ET.SubElement(root, _q("ssv", "Parameters"))
+    used = []
+    for pname, value in values.items():
+        kind = kinds[pname]
+        p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": pname})
+        attrs = {"value": _format_value(kind, value)}
+        unit = units.get(pname)
+        if kind == "Real" and unit:
+            attrs["unit"] = unit
+            if unit not in used:
+                used.append(unit)
+        ET.SubElement(p, _q("ssv", kind), attrs)
+    if used:
+        root.append(_units_element("ssv", used, unit_defs))
+    ET.indent(root)
+    return ET.ElementTree(root)
+
+
+def _connector(parent, var):
+    c = ET.SubElement(parent, _q("ssd", "Connector"), {"name": var.name, "kind": var.causality})
+    attrs = {"unit": var.unit} if var.type == "Real" and var.unit else {}
+    ET.SubElement(c, _q("ssc", var.type), attrs)
+    return c
+
+
+def system_structure_xml(plant_md, controller_md, plant_source: str, controller_source: str,
+                         shared: list, name: str, start_time: float, stop_time: float,
+                         step_size: float) -> ET.ElementTree:
+    """The SystemStructureDescription (SSP 1.0) of the closed loop."""
+    _register_prefixes()
+    from . import __version__
+
+    root = ET.Element(_q("ssd", "SystemStructureDescription"), {
+        "version": "1.0", "name": name, "generationTool": f"inpipe {__version__} (inpipe.ssp)",
+        "description": "Screw in-pipe inspection robot: plant and sampled state-feedback controller, "
+                       "Table 1 parameters bound once to both."})
+    system = ET.SubElement(root, _q("ssd", "System"), {
+        "name": name, "description": "plant outputs -> controller inputs; controller torques -> plant inputs"})
+    elements = ET.SubElement(system, _q("ssd", "Elements"))
+    units_used = []
+    for comp, md, source, signals in (
+            (PLANT, plant_md, plant_source, CONTROLLER_TO_PLANT + PLANT_OUTPUTS),
+            (CONTROLLER, controller_md, controller_source, PLANT_TO_CONTROLLER + CONTROLLER_TO_PLANT)):
+        v = _variables(md)
+        el = ET.SubElement(elements, _q("ssd", "Component"), {
+            "name": comp, "source": source, "type": "application/x-fmu-sharedlibrary",
+            "implementation": "CoSimulation", "description": md.description or md.modelName})
+        conns = ET.SubElement(el, _q("ssd", "Connectors"))
+        for n in signals + tuple(p for p in shared if p in v):
+            if n in v:
+                _connector(conns, v[n])
+                u = v[n].unit
+                if v[n].type == "Real" and u and u not in units_used:
+                    units_used.append(u)
+        bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
+        ET.SubElement(bindings, _q("ssd", "ParameterBinding"), {
+            "type": "application/x-ssp-parameter-set", "source": SSV_NAME,
+            "description": "the shared parameters, one value each for both components"})
+    connections = ET.SubElement(system, _q("ssd", "Connections"))
+    for n in PLANT_TO_CONTROLLER:
+        ET.SubElement(connections, _q("ssd", "Connection"), {
+            "startElement": PLANT, "startConnector": n, "endElement": CONTROLLER, "endConnector": n})
+    for n in CONTROLLER_TO_PLANT:
+        ET.SubElement(connections, _q("ssd", "Connection"), {
+            "startElement": CONTROLLER, "startConnector": n, "endElement": PLANT, "endConnector": n})
+    if units_used:
+        root.append(_units_element("ssd", units_used, _unit_defs(plant_md, controller_md)))
+    de = ET.SubElement(root, _q("ssd", "DefaultExperiment"),
+                       {"startTime": repr(float(start_time)), "stopTime": repr(float(stop_time))})
+    anns = ET.SubElement(de, _q("ssd", "Annotations"))
+    ann = ET.SubElement(anns, _q("ssc", "Annotation"), {"type": OSP_ANNOTATION_TYPE})
+    algo = ET.SubElement(ann, _q("osp", "Algorithm"))
+    ET.SubElement(algo, _q("osp", "FixedStepAlgorithm"), {"baseStepSize": repr(float(step_size))})
+    ET.indent(root)
+    return ET.ElementTree(root)
+
+
+def _xml_bytes(tree: ET.ElementTree) -> bytes:
+    return ET.tostring(tree.getroot(), encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+# ---------------------------------------------------------------- the archive
+def build_ssp(out_dir, plant_fmu, controller_fmu, *, name: str = "InPipeSystem", parameters: Optional[dict] = None,
+              start_time: float = DEFAULT_START_TIME, stop_time: float = DEFAULT_STOP_TIME,
+              step_size: float = DEFAULT_STEP_SIZE) -> Path:
+    """Write ``out_dir/<name>.ssp`` with the two FMUs and return its path.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output directory (created).
+    plant_fmu, controller_fmu : path
+        FMUs with the plant and controller interfaces of shared/INTERFACE.md (checked).
+    name : str
+        Archive and system name.
+    parameters : dict or None
+        Values that replace the defaults of :func:`shared_parameter_values` (Table 1,
+        alpha_op = 5 deg, equations = "eq33"); only names of :data:`SHARED_PARAMETERS`.
+    start_time, stop_time : float
+        Default experiment [s]; stop_time > start_time.
+    step_size : float
+        Fixed communication step [s], written in the OSP annotation; > 0.
+
+    Returns
+    -------
+    Path
+        The .ssp file.
+
+    Raises
+    ------
+    ValueError
+        An FMU without the interface, an unknown parameter name, a shared parameter whose
+        type differs between the FMUs, or a bad experiment.
+    """
+    from fmpy import read_model_description
+
+    if not (math.isfinite(step_size) and step_size > 0):
+        raise ValueError(f"step_size = {step_size!r} s: expected a finite value > 0")
+    if not (math.isfinite(start_time) and math.isfinite(stop_time) and stop_time > start_time):
+        raise ValueError(f"start_time = {start_time!r} s, stop_time = {stop_time!r} s: expected stop_time > start_time")
+    plant_fmu, controller_fmu = Path(plant_fmu), Path(controller_fmu)
+    if plant_fmu.name == controller_fmu.name:
+        raise ValueError(f"both FMUs are called {plant_fmu.name!r}: they need distinct file names inside resources/")
+    pmd = read_model_description(str(plant_fmu))
+    cmd = read_model_description(str(controller_fmu))
+    check_interface(pmd, PLANT, plant_fmu.name)
+    check_interface(cmd, CONTROLLER, controller_fmu.name)
+
+    values = shared_parameter_values()
+    for k, val in (parameters or {}).items():
+        if k not in values:
+            raise ValueError(f"parameters: {k!r} is not a shared parameter; "
+                             f"expected one of {', '.join(SHARED_PARAMETERS)}")
+        values[k] = val
+    pv, cv = _variables(pmd), _variables(cmd)
+    kinds, units = {}, {}
+    for k, val in values.items():
+        present = [(md_name, vs[k]) for md_name, vs in ((plant_fmu.name, pv), (controller_fmu.name, cv)) if k in vs]
+        types = {var.type for _, var in present}
+        if len(types) > 1:
+            raise ValueError(f"shared parameter {k!r} is a {present[0][1].type} in {present[0][0]} but a "
+                             f"{present[1][1].type} in {present[1][0]}: one value cannot feed both")
+        kinds[k] = types.pop() if types else _kind_of(val)
+        unit_of = [var.unit for _, var in present if var.unit]
+        if unit_of:
+            units[k] = unit_of[0]
+    ssv = parameter_set_xml(values, kinds, units, _unit_defs(pmd, cmd), name=f"{name} shared parameters")
+    ssd = system_structure_xml(pmd, cmd, f"resources/{plant_fmu.name}", f"resources/{controller_fmu.name}",
+                               list(SHARED_PARAMETERS), name, start_time, stop_time, step_size)
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{name}.ssp"
+    tmp = path.with_suffix(".ssp.part")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
+        for arcname, data in ((SSD_NAME, _xml_bytes(ssd)), (SSV_NAME, _xml_bytes(ssv)),
+                              (f"resources/{plant_fmu.name}", plant_fmu.read_bytes()),
+                              (f"resources/{controller_fmu.name}", controller_fmu.read_bytes())):
+            info = zipfile.ZipInfo(arcname, date_time=_FIXED_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            z.writestr(info, data)
+    tmp.replace(path)
+    return path
+
+
+# ----------------------------------------------------------------- reading
+def read_ssp(ssp_path) -> dict:
+    """What libcosim and a reader need from an .ssp: experiment, components, connections, bindings.
+
+    Returns a dict with ``start_time``, ``stop_time`` [s], ``step_size`` [s] (from the OSP
+    annotation, None if absent), ``components`` (name -> source), ``connections`` (list of
+    (startElement, startConnector, endElement, endConnector)), ``bindings`` (component ->
+    list of sources) and ``parameters`` (ssv source -> {name: (kind, text value)}).
+    """
+    with zipfile.ZipFile(ssp_path) as z:
+        root = ET.fromstring(z.read(SSD_NAME))
+        out = {"start_time": 0.0, "stop_time": None, "step_size": None, "components": {}, "connections": [],
+               "bindings": {}, "parameters": {}}
+        de = root.find(_q("ssd", "DefaultExperiment"))
+        if de is not None:
+            out["start_time"] = float(de.get("startTime", 0.0))
+            out["stop_time"] = float(de.get("stopTime")) if de.get("stopTime") is not None else None
+            for ann in de.iter(_q("ssc", "Annotation")):
+                if ann.get("type") == OSP_ANNOTATION_TYPE:
+                    fs = ann.find(f"{_q('osp', 'Algorithm')}/{_q('osp', 'FixedStepAlgorithm')}")
+                    if fs is not None:
+                        out["step_size"] = float(fs.get("baseStepSize"))
+        system = root.find(_q("ssd", "System"))
+        for comp in system.iter(_q("ssd", "Component")):
+            out["components"][comp.get("name")] = comp.get("source")
+            srcs = [b.get("source") for b in comp.iter(_q("ssd", "ParameterBinding")) if b.get("source")]
+            out["bindings"][comp.get("name")] = srcs
+            for s in srcs:
+                if s not in out["parameters"] and s in z.namelist():
+                    out["parameters"][s] = read_ssv_bytes(z.read(s))
+        for c in system.iter(_q("ssd", "Connection")):
+            out["connections"].append((c.get("startElement"), c.get("startConnector"),
+                                       c.get("endElement"), c.get("endConnector")))
+    return out
+
+
+def read_ssv_bytes(data: bytes) -> dict:
+    """name -> (kind, value) of an ssv:ParameterSet; values converted to Python types."""
+    root = ET.fromstring(data)
+    out = {}
+    for p in root.iter(_q("ssv", "Parameter")):
+        for child in p:
+            kind = child.tag.split("}")[-1]
+            if kind == "Annotations":
+                continue
+            text = child.get("value")
+            if kind == "Real":
+                value = float(text)
+            elif kind == "Integer":
+                value = int(text)
+            elif kind == "Boolean":
+                value = text.strip() in ("true", "1")
+            else:
+                value = text
+            out[p.get("name")] = (kind, value)
+    return out
+
+
+# --------------------------------------------------------------- validation
+def _schema(name: str):
+    try:
+        from lxml import etree
+    except ImportError as e:  # pragma: no cover - lxml is a test dependency
+        raise RuntimeError("validating an SSP needs lxml (pip install lxml)") from e
+    return etree.XMLSchema(etree.parse(str(SCHEMA_DIR / name)))
+
+
+def validate_ssp(ssp_path) -> list:
+    """Problems of an .ssp against the SSP 1.0 schemas and its own references; [] if none.
+
+    Checks SystemStructure.ssd against SystemStructureDescription.xsd, every .ssv in the
+    archive against SystemStructureParameterValues.xsd, and that every component source and
+    parameter binding source named in the SSD is in the archive.
+    """
+    ssd_schema = _schema("SystemStructureDescription.xsd")  # first: a clear message without lxml
+    ssv_schema = _schema("SystemStructureParameterValues.xsd")
+    from lxml import etree
+
+    problems = []
+    with zipfile.ZipFile(ssp_path) as z:
+        names = set(z.namelist())
+        if SSD_NAME not in names:
+            return [f"{ssp_path}: no {SSD_NAME} at the root of the archive"]
+        for member in sorted(names):
+            schema = ssd_schema if member == SSD_NAME else ssv_schema if member.endswith(".ssv") else None
+            if schema is None:
+                continue
+            doc = etree.fromstring(z.read(member))
+            if not schema.validate(doc):
+                problems += [f"{member}:{e.line}: {e.message}" for e in schema.error_log]
+        info = read_ssp(ssp_path)
+        for comp, src in info["components"].items():
+            if src not in names:
+                problems.append(f"{SSD_NAME}: component {comp!r} source {src!r} is not in the archive")
+        for comp, srcs in info["bindings"].items():
+            for s in srcs:
+                if s not in names:
+                    problems.append(f"{SSD_NAME}: parameter binding of {comp!r}: {s!r} is not in the archive")
+    return problems
+
+
+# ------------------------------------------------------------------ libcosim
+def run_libcosim(ssp_path, t_end: Optional[float] = None, initial_values: Optional[dict] = None,
+                 plant_outputs=PLANT_OUTPUTS, log_level: str = "ERROR", isolate: bool = True):
+    """Run an .ssp in libcosim (libcosimpy) with the algorithm of its OSP annotation.
+
+    Parameters
+    ----------
+    ssp_path : path
+        The .ssp (libcosim extracts it to a temporary directory).
+    t_end : float or None
+        Stop time [s]; default the DefaultExperiment's stopTime.
+    initial_values : dict or None
+        ``{component: {variable: value}}`` set after the SSP's own parameter bindings
+        (libcosim's initial values, applied before initialization), e.g.
+        ``{"controller": {"law": "pole_placement"}}``.
+    plant_outputs : sequence of str
+        Plant outputs to record.
+    log_level : str
+        libcosim's console log level (TRACE, DEBUG, INFO, WARNING, ERROR, FATAL).
+    isolate : bool
+        Run libcosim in a child Python process (default) rather than in this one.
+
+    Returns
+    -------
+    inpipe.master.CosimResult
+        Columns ``time``, the plant outputs and ``T_m``, ``T_s`` at every communication
+        point t_k = t0 + k h: the torques are the controller's outputs at t_k, which the
+        plant holds over [t_k, t_k + h] (libcosim transfers them after each step), i.e. the
+        rows of ``cosimulate(..., coupling="jacobi")``. ``meta["fmu_libraries"]`` lists the
+        FMU shared libraries that were mapped into the process that ran libcosim.
+
+    Notes
+    -----
+    libcosim loads the FMUs into the process that runs it (a Python process either way, so
+    the pythonfmu binaries find the interpreter's symbols); it steps them in worker threads
+    and each pythonfmu call takes the GIL, which works because libcosimpy's ctypes calls
+    release it. Destroying the execution unloads (dlclose) the FMU libraries, and unloading a
+    pythonfmu binary while the interpreter lives on has corrupted its heap in this project
+    (inpipe.fmi_host therefore never unloads one). ``isolate=True`` keeps that out of the
+    caller's process: the child runs, writes its rows and ends with os._exit, before any
+    unloading; the cost is the child's start-up (about 2 s).
+    """
+    if isolate:
+        return _run_isolated(ssp_path, t_end, initial_values, plant_outputs, log_level)
+    return _run_here(ssp_path, t_end, initial_values, plant_outputs, log_level)
+
+
+def _run_isolated(ssp_path, t_end, initial_values, plant_outputs, log_level):
+    import json
+    import os
+    import subprocess
+    import tempfile
+
+    import numpy as np
+
+    from .master import CosimResult
+
+    with tempfile.TemporaryDirectory(prefix="inpipe_libcosim_") as tmp:
+        out = Path(tmp) / "result.npz"
+        request = {"ssp": str(Path(ssp_path).resolve()), "t_end": t_end, "initial_values": initial_values,
+                   "plant_outputs": list(plant_outputs), "log_level": log_level, "out": str(out)}
+        # the child imports this project's packages from where this process has them (not the
+        # whole sys.path: pythonfmu puts FMU resources/ folders on it, with copies of our packages)
+        import inpipe_control
+        import inpipe_model
+
+        roots = []
+        for f in (__file__, inpipe_model.__file__, inpipe_control.__file__):
+            root = str(Path(f).resolve().parent.parent)
+            if root not in roots:
+                roots.append(root)
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(roots + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+        proc = subprocess.run([sys.executable, "-c", "from inpipe.ssp import _child_main; _child_main()"],
+                              input=json.dumps(request), capture_output=True, text=True, env=env)
+        if proc.stdout:
+            sys.stdout.write(proc.stdout)
+        err = Path(tmp) / "error.json"
+        if err.exists():  # the child's own exception, raised again here with its type and message
+            e = json.loads(err.read_text())
+            raise {"KeyError": KeyError, "ValueError": ValueError}.get(e["type"], RuntimeError)(e["message"])
+        if proc.returncode != 0 or not out.exists():
+            tail = "\n".join((proc.stderr or "").strip().splitlines()[-12:])
+            raise RuntimeError(f"libcosim child process for {ssp_path} ended with exit code {proc.returncode}: {tail}")
+        with np.load(out, allow_pickle=False) as z:
+            head = json.loads(str(z["head"]))
+            data = np.array(z["data"])
+    return CosimResult(names=head["names"], data=data, ok=head["ok"], message=head["message"],
+                       wall_time=head["wall_time"], meta=head["meta"])
+
+
+def _child_main() -> None:
+    """Entry point of the child process of :func:`run_libcosim` (request as JSON on stdin)."""
+    import json
+    import os
+    import traceback
+
+    import numpy as np
+
+    req = {}
+    try:
+        req = json.loads(sys.stdin.read())
+        r = _run_here(req["ssp"], req["t_end"], req["initial_values"], req["plant_outputs"], req["log_level"])
+        head = {"names": r.names, "ok": r.ok, "message": r.message, "wall_time": r.wall_time, "meta": r.meta}
+        np.savez(req["out"], data=r.data, head=np.array(json.dumps(head)))
+        code = 0
+    except (KeyError, ValueError, RuntimeError) as e:
+        if "out" not in req:
+            raise
+        err = Path(req["out"]).with_name("error.json")
+        err.write_text(json.dumps({"type": type(e).__name__, "message": str(e.args[0]) if e.args else str(e)}))
+        code = 2
+    except BaseException:
+        traceback.print_exc()
+        code = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)  # no interpreter shutdown with FMU libraries loaded (see run_libcosim)
+
+
+#: executions run in this process, kept so that libcosim never unloads their FMU libraries
+#: while the interpreter runs (see run_libcosim); destroyed at exit, before finalization
+_LIVE_EXECUTIONS: list = []
+
+
+def _keep_loaded(execution, observer) -> None:
+    if not _LIVE_EXECUTIONS:
+        import atexit
+
+        atexit.register(_LIVE_EXECUTIONS.clear)
+    _LIVE_EXECUTIONS.append((execution, observer))
+
+
+def _mapped_fmu_libraries() -> list:
+    """Shared libraries from an FMU's binaries/ folder mapped into this process (Linux)."""
+    try:
+        with open("/proc/self/maps") as f:
+            return sorted({line.split()[-1] for line in f if "/binaries/" in line and line.rstrip().endswith(".so")})
+    except OSError:  # pragma: no cover - not Linux
+        return []
+
+
+def _run_here(ssp_path, t_end, initial_values, plant_outputs, log_level):
+    import time as _time
+
+    import numpy as np
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    from .master import CosimResult
+
+    info = read_ssp(ssp_path)
+    if info["step_size"] is None:
+        raise ValueError(f"{ssp_path}: no {OSP_ANNOTATION_TYPE} FixedStepAlgorithm annotation with baseStepSize")
+    t0, h = info["start_time"], info["step_size"]
+    t_end = info["stop_time"] if t_end is None else float(t_end)
+    if t_end is None:
+        raise ValueError(f"{ssp_path}: no stopTime in the DefaultExperiment; pass t_end")
+    n_steps = int(round((t_end - t0) / h))
+    if n_steps < 1:
+        raise ValueError(f"t_end = {t_end!r} s: expected t_end > start time + step / 2 (start {t0} s, step {h} s)")
+    log_output_level(getattr(CosimLogLevel, log_level.upper()))
+    execution = CosimExecution.from_ssp_file(str(Path(ssp_path).resolve()))
+    index = {}
+    variables = {}
+    for comp in info["components"]:
+        i = execution.slave_index_from_instance_name(comp)
+        if i is None:
+            raise RuntimeError(f"libcosim has no slave {comp!r}")
+        index[comp] = i
+        variables[comp] = {v.name.decode(): v for v in execution.slave_variables(i)}
+
+    setters = {CosimVariableType.REAL.value: execution.real_initial_value,
+               CosimVariableType.INTEGER.value: execution.integer_initial_value,
+               CosimVariableType.BOOLEAN.value: execution.boolean_initial_value,
+               CosimVariableType.STRING.value: execution.string_initial_value}
+    for comp, values in (initial_values or {}).items():
+        if comp not in index:
+            raise KeyError(f"initial_values: no component {comp!r}; expected one of {', '.join(index)}")
+        for name, value in values.items():
+            v = variables[comp].get(name)
+            if v is None:
+                raise KeyError(f"initial_values: component {comp!r} has no variable {name!r}")
+            if not setters[v.type](index[comp], v.reference, value):
+                raise RuntimeError(f"libcosim refused {comp}.{name} = {value!r}")
+
+    observer = CosimObserver.create_time_series(buffer_size=n_steps + 2)
+    if not execution.add_observer(observer):
+        raise RuntimeError("libcosim: could not add the time-series observer")
+    columns = [(PLANT, n) for n in plant_outputs] + [(CONTROLLER, n) for n in CONTROLLER_TO_PLANT]
+    for comp, n in columns:
+        if n not in variables[comp]:
+            raise KeyError(f"component {comp!r} has no variable {n!r}")
+        observer.start_time_series(index[comp], value_reference=variables[comp][n].reference,
+                                   variable_type=CosimVariableType.REAL)
+    wall = _time.perf_counter()
+    ok = execution.simulate_until(target_time=_to_ns(t_end))
+    wall = _time.perf_counter() - wall
+    libraries = _mapped_fmu_libraries()
+    message = ""
+    if not ok:
+        from libcosimpy._internal import get_last_error_message
+
+        message = get_last_error_message()
+    series = [_real_samples(observer, index[comp], variables[comp][n].reference, n_steps + 1) for comp, n in columns]
+    _keep_loaded(execution, observer)
+    n_rows = min(len(s[1]) for s in series)
+    times = np.asarray(series[0][0][:n_rows], dtype=np.int64)
+    table = np.column_stack([times * 1e-9] + [np.asarray(s[1][:n_rows], dtype=float) for s in series])
+    return CosimResult(names=["time", *plant_outputs, *CONTROLLER_TO_PLANT], data=table, ok=bool(ok),
+                       message=message, wall_time=wall,
+                       meta={"step": h, "t0": t0, "t_end": t_end, "coupling": "libcosim fixed-step (Jacobi)",
+                             "ssp": str(ssp_path),
+                             "fmu_libraries": [Path(p).name for p in libraries]})
+
+
+def _real_samples(observer, slave: int, ref: int, n: int):
+    """Time points [ns] and values of steps 0 .. n-1 of a time-series observer.
+
+    libcosimpy 0.0.6 trims the samples it returns by counting zero step numbers, so a
+    request from step 0 loses the last sample (step 0 itself counts as "empty"); asking
+    again from the step after the last one returned recovers the rest.
+    """
+    times, values = [], []
+    nxt = 0
+    while nxt < n:
+        t, s, v = observer.time_series_real_samples(slave, ref, from_step=nxt, sample_count=n - nxt)
+        if not s:
+            break
+        if s[0] != nxt or list(s) != list(range(s[0], s[0] + len(s))):
+            raise RuntimeError(f"libcosim observer returned steps {s[0]}..{s[-1]} when asked from step {nxt}")
+        times += list(t)
+        values += list(v)
+        nxt = s[-1] + 1
+    return times, values
+
+
+def _to_ns(t: float) -> int:
+    """Seconds to libcosim's integer nanoseconds (cosim::to_duration rounds)."""
+    return int(round(t * 1e9))
+
+
+# ----------------------------------------------------------------------- CLI
+def _cmd_write(args) -> int:
+    from .build import build_fmu
+
+    plant = args.plant or build_fmu("InPipePlant", args.out)
+    controller = args.controller or build_fmu("InPipeController", args.out)
+    print(build_ssp(args.out, plant, controller, stop_time=args.stop_time, step_size=args.step))
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    problems = validate_ssp(args.ssp)
+    for p in problems:
+        print(p)
+    print(f"{args.ssp}: {'valid' if not problems else f'{len(problems)} problem(s)'} (SSP 1.0 schemas in {SCHEMA_DIR})")
+    return 0 if not problems else 1
+
+
+def _cmd_run(args) -> int:
+    r = run_libcosim(args.ssp, t_end=args.t_end)
+    if args.csv:
+        r.write_csv(args.csv)
+        print(f"results in {args.csv}")
+    if not r.ok:
+        print(f"libcosim failed at t = {r.time[-1] if len(r.time) else float('nan'):.9g} s: {r.message}",
+              file=sys.stderr)
+        return 1
+    last = dict(zip(r.names, r.data[-1]))
+    print(f"{args.ssp}: {r.data.shape[0]} rows to t = {last['time']:.9g} s in {r.wall_time:.1f} s; "
+          + ", ".join(f"{k} = {last[k]:.6g}" for k in ("phi", "alpha", "z", "T_m", "T_s")))
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``inpipe ssp write|validate|run``."""
+    p = sub.add_parser("ssp", help="write, validate or run InPipeSystem.ssp (SSP 1.0; runs in libcosim)")
+    s = p.add_subparsers(dest="ssp_command", required=True)
+    w = s.add_parser("write", help="write InPipeSystem.ssp (builds the FMUs unless given)")
+    w.add_argument("--out", type=Path, default=Path("build"), help="output directory [default: build/]")
+    w.add_argument("--plant", type=Path, default=None, help="plant FMU [default: build InPipePlant.fmu]")
+    w.add_argument("--controller", type=Path, default=None, help="controller FMU [default: build InPipeController.fmu]")
+    w.add_argument("--stop-time", type=float, default=DEFAULT_STOP_TIME, help="default experiment stop time [s]")
+    w.add_argument("--step", type=float, default=DEFAULT_STEP_SIZE, help="communication step [s]")
+    w.set_defaults(func=_cmd_write)
+    v = s.add_parser("validate", help="check an .ssp against the SSP 1.0 XML schemas (needs lxml)")
+    v.add_argument("ssp", type=Path)
+    v.set_defaults(func=_cmd_validate)
+    r = s.add_parser("run", help="run an .ssp in libcosim (libcosimpy)")
+    r.add_argument("ssp", type=Path)
+    r.add_argument("--t-end", type=float, default=None, help="stop time [s] [default: the SSP's stopTime]")
+    r.add_argument("--csv", type=Path, default=None, help="write the results as CSV")
+    r.set_defaults(func=_cmd_run)

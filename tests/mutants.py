@@ -1,0 +1,49 @@
+"""Deliberately altered copies of the project's FMUs, to show that a regression catches them.
+
+``build_plant_variant`` copies the plant's sources (fmu_src/) into a temporary tree, applies
+text patches and builds InPipePlant.fmu from the copy with inpipe.build.build_fmu. The patched
+sources hash to another source tag, so the variant ships its packages under other names and
+can run in the same process as the original (pythonfmu FMUs share one module cache).
+"""
+import shutil
+from pathlib import Path
+from unittest import mock
+
+
+def build_plant_variant(directory: Path, patches: dict) -> Path:
+    """Build a plant FMU from patched sources.
+
+    Parameters
+    ----------
+    directory : Path
+        Where the copied sources and the FMU go.
+    patches : dict
+        Path relative to fmu_src/ -> list of (old, new) text replacements; each ``old`` must
+        occur exactly once in that file.
+
+    Returns
+    -------
+    Path
+        ``directory/fmu/InPipePlant.fmu``.
+    """
+    from inpipe import build
+
+    directory = Path(directory)
+    root = directory / "src"
+    src = root / "fmu_src"
+    shutil.copytree(build.FMU_SRC, src, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    for rel, edits in patches.items():
+        f = src / rel
+        text = f.read_text()
+        for old, new in edits:
+            n = text.count(old)
+            if n != 1:
+                raise ValueError(f"{rel}: {old!r} occurs {n} times; expected exactly once")
+            text = text.replace(old, new)
+        f.write_text(text)
+    script, pkgs, reqs = build.FMUS["InPipePlant"]
+    packages = {p: (src / p if p in ("inpipe_model", "inpipe_fmi") else build.PACKAGES[p]) for p in build.PACKAGES}
+    fmus = dict(build.FMUS, InPipePlant=(src / script.name, pkgs, reqs))
+    with mock.patch.object(build, "REPO", root), mock.patch.object(build, "PACKAGES", packages), \
+            mock.patch.object(build, "FMUS", fmus):
+        return build.build_fmu("InPipePlant", directory / "fmu")

@@ -117,7 +117,7 @@ def _common(p, out="report"):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="inpipe", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    b = sub.add_parser("build", help="build InPipePlant.fmu and InPipeController.fmu")
+    b = sub.add_parser("build", help="build InPipePlant.fmu, InPipeController.fmu and InPipeSystem.ssp")
     b.add_argument("--out", type=Path, default=Path("build"), help="output directory [default: build/]")
     b.add_argument("--only", nargs="*", default=None, help="build only these FMUs (InPipePlant, InPipeController)")
     b.set_defaults(func=_cmd_build)

@@ -142,6 +142,9 @@ def test_runs_its_own_code_beside_other_fmus_and_host_versions(plant_fmu, tmp_pa
     monkeypatch.setattr(host_eq.Eq33Equations, "rhs", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("host")))
     # ... and another FMU with a package of the same name is loaded first in this process
     saved = sys.modules.pop("inpipe_model")
+    # pythonfmu puts each FMU's resources folder on sys.path: take the decoy's off again afterwards,
+    # or later imports (and child processes given this sys.path) would find its fake package
+    monkeypatch.setattr(sys, "path", list(sys.path))
     try:
         decoy = _build_decoy_fmu(tmp_path)
         with Slave(decoy, "decoy") as d:

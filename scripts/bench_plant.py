@@ -37,12 +37,26 @@ from inpipe_model import ALPHA_OP, TABLE_1, Parameters, make_equations  # noqa: 
 
 OUTS = ["phi", "phi_dot", "alpha", "alpha_dot", "z", "z_dot"]
 
+def closed_loop_torques(equations, params, law="lqr", design="discrete", t_end=1.0):
+    """The torque sequence of a sampled closed loop (monolithic, no FMU), to replay open loop."""
+    from inpipe.reference import monolithic
+    from inpipe_control import ControllerConfig
+
+    r = monolithic(t_end, 1e-3, params=params, equations=equations, integrator="plant",
+                   controller=ControllerConfig(law=law, design=design, equations=equations, params=params))
+    assert r.ok, r.message
+    return list(zip(r["T_m"][:-1], r["T_s"][:-1]))
+
+
 CASES = [
     # (label, start values, params, torque profile, steps per segment)
     ("lagrange", {"equations": "lagrange"}, TABLE_1,
      lambda k, m: (m.hold_torque(ALPHA_OP)[0] + 1e-3 * math.sin(2 * math.pi * 20 * k * 1e-3), 1e-10), 40),
     ("eq33", {"equations": "eq33"}, TABLE_1,
      lambda k, m: (1e-3 * math.sin(5 * k * 1e-3), 1e-5 * math.cos(3 * k * 1e-3)), 400),
+    # torques recorded from the discrete-LQR closed loop on the same model: the plant's load in a co-simulation
+    ("lagrange (closed-loop u)", {"equations": "lagrange"}, TABLE_1, "closed-loop", 1000),
+    ("eq33 (closed-loop u)", {"equations": "eq33"}, TABLE_1, "closed-loop", 1000),
     ("paper (Table 1)", {"equations": "paper"}, TABLE_1,
      lambda k, m: (m.hold_torque(ALPHA_OP)[0] + 1e-3, 0.0), 5),
     ("paper (I_wheel=1e-4)", {"equations": "paper", "I_wheel": 1e-4}, Parameters(I_wheel=1e-4),
@@ -83,7 +97,10 @@ def main(argv=None):
               f"{'substeps/step':>13} {'max err/span':>13}")
         for label, start, params, profile, n in CASES:
             model = make_equations(start["equations"], params)
-            torques = [profile(k, model) for k in range(n)]
+            if profile == "closed-loop":
+                torques = closed_loop_torques(start["equations"], params, t_end=n * 1e-3)
+            else:
+                torques = [profile(k, model) for k in range(n)]
             ref = held_input_reference(model, [0, 0, ALPHA_OP, 0, 0], torques, 1e-3)
             reps = max(1, min(50, 4000 // n)) if not label.startswith("paper (Table") else 2
             for tol in args.tolerance:

@@ -54,8 +54,9 @@ CASES = [
      lambda k, m: (m.hold_torque(ALPHA_OP)[0] + 1e-3 * math.sin(2 * math.pi * 20 * k * 1e-3), 1e-10), 40),
     ("eq33", {"equations": "eq33"}, TABLE_1,
      lambda k, m: (1e-3 * math.sin(5 * k * 1e-3), 1e-5 * math.cos(3 * k * 1e-3)), 400),
-    # torques recorded from the discrete-LQR closed loop on the same model: the plant's load in a co-simulation
-    ("lagrange (closed-loop u)", {"equations": "lagrange"}, TABLE_1, "closed-loop", 1000),
+    # torques recorded from the discrete-LQR closed loop on the same model, replayed open loop: the plant's
+    # load in a co-simulation. Not for "lagrange": its alpha dynamics are open-loop unstable within
+    # milliseconds, so a replay leaves the recorded trajectory (scripts/bench_cosim.py times that loop).
     ("eq33 (closed-loop u)", {"equations": "eq33"}, TABLE_1, "closed-loop", 1000),
     ("paper (Table 1)", {"equations": "paper"}, TABLE_1,
      lambda k, m: (m.hold_torque(ALPHA_OP)[0] + 1e-3, 0.0), 5),

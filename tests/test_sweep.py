@@ -1,0 +1,214 @@
+"""Sweeps (inpipe.sweep): resumption after a kill, failures recorded while the sweep goes on,
+the same rows from every executor, and the domain sweep's summary in the shape the report reads.
+
+Tiny sweeps on short horizons: the runs are the LQR on the lagrange plant with I_wheel = 1e-4
+(the variant that tracks the ramp from the operating point), 0.2-0.5 s each.
+"""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from inpipe import sweep as sw
+from inpipe_model import ALPHA_OP
+
+TINY = dict(laws=["lqr"], variants=["iwheel_1e-4"])
+VOLATILE = sw.MACHINE_FIELDS  # the only fields that may differ between executors
+
+
+def _lines(path):
+    return Path(path).read_bytes().splitlines(keepends=True) if Path(path).exists() else []
+
+
+def _stable(rows):
+    return {r["id"]: {k: v for k, v in r.items() if k not in VOLATILE} for r in rows}
+
+
+# ------------------------------------------------------------------ pure: tasks and samples
+def test_sample_depends_only_on_seed_and_index():
+    a = sw.make_tasks(sw.robustness_spec(laws=list(sw.LAWS), variants=list(sw.VARIANTS), samples=5, seed=7))
+    b = sw.make_tasks(sw.robustness_spec(samples=3, seed=7, **TINY))
+    f_a = {t["sample"]: t["params"] for t in a if t["law"] == "lqr" and t["variant"] == "iwheel_1e-4"}
+    f_b = {t["sample"]: t["params"] for t in b}
+    # the same sample i whatever the sweep's size, laws and variants around it
+    for i in range(3):
+        assert f_a[i] == f_b[i]
+        assert f_a[i] == {**f_b[i], **{f"f_{k}": v for k, v in sw.sample_factors(7, i).items()}}
+    # paired design: every law and variant of sample i sees the same factors
+    for t in a:
+        assert {k: t["params"][k] for k in t["params"] if k.startswith("f_")} == \
+               {k: v for k, v in f_a[t["sample"]].items() if k.startswith("f_")}
+    assert sw.sample_factors(8, 0) != sw.sample_factors(7, 0)
+    # factors inside the stated spreads (UNCERTAINTY)
+    for i in range(50):
+        f = sw.sample_factors(3, i)
+        for u in sw.UNCERTAINTY:
+            lo, hi = (1 - u.spread, 1 + u.spread) if u.kind == "uniform" else (1 / u.spread, u.spread)
+            assert lo <= f[u.name] <= hi
+
+
+def test_bad_specifications_are_refused_naming_the_value():
+    with pytest.raises(ValueError, match="mu = 1.5"):
+        sw.with_spreads({"mu": 1.5})
+    with pytest.raises(ValueError, match="'A'"):
+        sw.with_spreads({"A": 0.1})
+    with pytest.raises(ValueError, match="law 'pid'"):
+        sw.robustness_spec(laws=["pid"])
+    with pytest.raises(ValueError, match="mode"):
+        sw.domain_spec(mode="hover")
+
+
+def test_domain_tasks_cover_the_grid_per_law_and_variant():
+    spec = sw.domain_spec(grid_phi=[-1.0, 0.0, 1.0], grid_dalpha=[0.0, 0.1], grid_phi_dot=[0.0, 0.2])
+    tasks = sw.make_tasks(spec)
+    n_groups = len(sw.LAWS) * len(sw.VARIANTS)
+    assert len(tasks) == n_groups * (3 * 2 * 2 + 1)  # the grid and one ramp run per group
+    assert len({t["id"] for t in tasks}) == len(tasks)
+    assert [t["role"] for t in tasks[:n_groups]] == ["ramp"] * n_groups  # longest first
+    g = [t for t in tasks if t["role"] == "grid" and t["law"] == "lqr" and t["variant"] == "table1"]
+    assert {(t["x0"][0], t["x0"][1], t["params"]["dalpha_0"]) for t in g} == {
+        (p, pd, da) for p in (-1.0, 0.0, 1.0) for pd in (0.0, 0.2) for da in (0.0, 0.1)}
+    assert all(t["x0"][2] == ALPHA_OP + t["params"]["dalpha_0"] for t in g)
+
+
+# ------------------------------------------------------------------ resumption after a kill
+def test_killed_sweep_resumes_without_redoing_finished_runs(plant_fmu, controller_fmu, tmp_path):
+    out = tmp_path / "sweep"
+    n = 6
+    cmd = [sys.executable, "-m", "inpipe.cli", "sweep", "robustness", "--out", str(out), "--samples", str(n),
+           "--laws", "lqr", "--variants", "iwheel_1e-4", "--t-end", "0.2", "--workers", "1", "--quiet",
+           "--plant", str(plant_fmu), "--controller", str(controller_fmu),
+           "--inject", "*=sleep:0.5"]  # hidden test hook: every run sleeps 0.5 s, so the kill lands mid-sweep
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    rows = out / sw.ROWS_FILE
+    try:
+        deadline = time.monotonic() + 300  # a safeguard against waiting forever, not a speed requirement
+        while len(_lines(rows)) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep, its runner and the run's process: one session
+        proc.wait()
+    before = _lines(rows)
+    assert 2 <= len(before) < n, proc.stderr.read().decode()[-2000:]
+    # a kill in the middle of a write leaves a partial last line: it must be dropped, not trusted
+    with open(rows, "ab") as f:
+        f.write(b'{"id": "lqr/iwheel_1e-4/s0000')
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    after = _lines(rows)
+    assert after[:len(before)] == before  # finished runs kept byte for byte ...
+    ids = [json.loads(line)["id"] for line in after]
+    assert len(ids) == n and sorted(ids) == [f"lqr/iwheel_1e-4/s{i:05d}" for i in range(n)]  # ... none redone
+    assert all(json.loads(line)["status"] == "ok" for line in after)
+    assert (out / "runs.csv").exists() and (out / "robustness.png").exists()
+    # the same command once more: nothing left to do, nothing appended
+    again = subprocess.run(cmd, capture_output=True, text=True)
+    assert again.returncode == 0 and _lines(rows) == after
+
+
+def test_resuming_another_sweep_is_refused_or_restarted(plant_fmu, controller_fmu, tmp_path):
+    from inpipe.build import build_fmu
+
+    spec = sw.robustness_spec(samples=1, t_end=0.05, **TINY)
+    sw.sweep(spec, plant_fmu, controller_fmu, tmp_path, progress=False, plots=False)
+    with pytest.raises(ValueError, match="differs in: t_end"):
+        sw.sweep(dict(spec, t_end=0.1), plant_fmu, controller_fmu, tmp_path, progress=False, plots=False)
+    with pytest.raises(ValueError, match="the plant FMU"):  # another FMU is another sweep
+        sw.sweep(spec, controller_fmu, controller_fmu, tmp_path, progress=False, plots=False)
+    # a rebuild of the same sources is the same FMU (pythonfmu's guid and time stamp aside): resumed
+    again = build_fmu("InPipePlant", tmp_path / "rebuilt")
+    assert sw.fmu_identity(again) == sw.fmu_identity(plant_fmu)
+    s = sw.sweep(spec, again, controller_fmu, tmp_path, progress=False, plots=False)
+    assert s["executor"]["n_run_now"] == 0
+    # restart: the old rows are set aside, the new sweep runs from scratch
+    s = sw.sweep(dict(spec, t_end=0.1), plant_fmu, controller_fmu, tmp_path, progress=False, plots=False,
+                 restart=True)
+    assert s["executor"]["restarted_because"] == "t_end" and s["executor"]["n_run_now"] == 1
+    assert (tmp_path / (sw.ROWS_FILE + ".stale")).exists()
+    assert sw.read_rows(tmp_path)[0]["t_end"] == 0.1
+
+
+# ------------------------------------------------------------------ failures are rows, the sweep goes on
+def test_failing_crashing_and_hanging_runs_are_recorded_and_the_sweep_goes_on(plant_fmu, controller_fmu, tmp_path):
+    spec = sw.robustness_spec(samples=5, t_end=0.2, **TINY)
+    tasks = sw.make_tasks(spec)
+    ids = [t["id"] for t in tasks]
+    tasks[1]["plant"]["M_hull"] = -1.0  # the plant refuses initialization (Parameters.validate: M_hull > 0)
+    inject = {ids[2]: "hang", ids[3]: "crash"}  # hidden test hook: the run's process sleeps forever / SIGSEGV
+    ex = sw.LocalExecutor(2)
+    try:
+        rows = sw.execute(tasks, plant_fmu, controller_fmu, tmp_path, ex, timeout=5.0, progress=False, inject=inject)
+    finally:
+        ex.close()
+    by = {r["id"]: r for r in rows}
+    assert len(by) == 5 and len(sw.read_rows(tmp_path)) == 5
+    assert by[ids[1]]["status"] == "failed" and "M_hull" in by[ids[1]]["error"]
+    assert by[ids[1]]["success"] is False
+    assert by[ids[2]]["status"] == "timeout" and "5 s" in by[ids[2]]["error"]
+    assert by[ids[3]]["status"] == "crashed" and "SIGSEGV" in by[ids[3]]["error"]
+    for i in (0, 4):
+        assert by[ids[i]]["status"] == "ok" and by[ids[i]]["success"] is True
+    s = sw.summarize(spec, rows)
+    assert s["status"] == {"ok": 2, "failed": 1, "timeout": 1, "crashed": 1, "error": 0}
+    assert s["groups"]["LQR, I_wheel = 1e-4"]["success_rate"] == pytest.approx(2 / 5)
+    # resumed with retry_failed: only the hung and the crashed runs are redone (the refusal is a result)
+    tasks[1]["plant"]["M_hull"] = -1.0
+    rows2 = sw.execute(tasks, plant_fmu, controller_fmu, tmp_path, sw.SerialExecutor(), timeout=60.0,
+                       progress=False, retry_failed=True)
+    assert len(sw.read_rows(tmp_path)) == 7
+    assert [r["status"] for r in rows2] == ["ok", "failed", "ok", "ok", "ok"]
+    assert _stable(rows2)[ids[0]] == _stable(rows)[ids[0]]
+
+
+# ------------------------------------------------------------------ one code path: same rows everywhere
+def test_serial_local_pool_and_dask_give_identical_rows(plant_fmu, controller_fmu, tmp_path):
+    spec = sw.robustness_spec(laws=list(sw.LAWS), variants=["iwheel_1e-4"], samples=3, seed=11, t_end=0.3)
+    got = {}
+    for name, kw in (("serial", dict(workers=1)), ("local", dict(workers=2)), ("dask", dict(dask=True, workers=2))):
+        s = sw.sweep(spec, plant_fmu, controller_fmu, tmp_path / name, progress=False, plots=False, **kw)
+        assert s["executor"]["name"] == name
+        got[name] = sw.read_rows(tmp_path / name)
+    assert len(got["serial"]) == 6
+    assert _stable(got["local"]) == _stable(got["serial"])
+    assert _stable(got["dask"]) == _stable(got["serial"])  # bit for bit: JSON keeps every float's repr
+    assert all(r["worker"].rsplit(":", 1)[1] != str(os.getpid()) for r in got["dask"])  # ran on Dask workers
+    assert {r["status"] for r in got["serial"]} == {"ok"}
+
+
+# ------------------------------------------------------------------ the report's entry point
+# report.fig_basin's image extent is degenerate for a one-point grid; matplotlib widens it and warns
+@pytest.mark.filterwarnings("ignore:Attempting to set identical:UserWarning")
+def test_domain_sweep_has_the_shape_of_the_domain_scenario_summary(plant_fmu, controller_fmu, tmp_path):
+    from inpipe.master import CosimResult
+    from inpipe.report import _markdown, fig_basin, fig_tracking
+    from inpipe.scenarios import scenarios
+
+    t_scale = 0.002  # ramp 250 s -> 0.5 s, grid 5 s -> 0.05 s (scenarios() keeps 0.05 s at least)
+    # every law and variant (the report lists them all), a one-point grid: the operating point
+    s = sw.domain_sweep(plant_fmu, controller_fmu, tmp_path / "sweep", t_scale=t_scale, grid_phi=[0.0],
+                        grid_dalpha=[0.0], workers=2, progress=False)
+    assert sorted(s["basin"]) == sorted(r.label for r in scenarios(t_scale)["domain"].runs)
+    for b in s["basin"].values():
+        # x0 = x_op is the equilibrium the laws are designed at (u = u_op there): it stays, so it "recovers"
+        assert b["success"] == [[1.0]] and b["fraction"] == 1.0
+    label = "LQR, I_wheel = 1e-4"
+    lo = s["loss_of_tracking"][label]
+    assert lo["lost"] is False and lo["t_end_s"] == pytest.approx(0.5)
+    assert s["runs"][label]["ok"] and s["runs"][label]["rows"] == 501
+    r = s["_results"][label]
+    assert isinstance(r, CosimResult) and r.data.shape[0] == 501 and r["time"][-1] == pytest.approx(0.5)
+    assert s["metrics"][label]["J_tracking"] > 0
+    # the report's own functions accept it as the "domain" summary
+    S = scenarios(t_scale)
+    fig_basin(s, tmp_path)
+    fig_tracking(s, S["domain"], tmp_path, "domain_tracking")
+    md = "\n".join(_markdown(S, {"domain": s}, {}, {"domain": 1.0}, t_scale))
+    assert "domain of attraction, LQR, I_wheel = 1e-4 (Fig. 10)" in md
+    assert math.isfinite(s["sweep"]["executor"]["wall_time_s"])

@@ -876,13 +876,17 @@ class DaskExecutor:
 
             n = workers or default_workers()
             # Dask's own housekeeping competes with the runs for the cores: no statistical profiler (it
-            # samples the task threads every 10 ms; they only wait for a runner), and the memory and
-            # system monitors polling every 1 s instead of every 0.1 s and 0.5 s
-            quiet = {"distributed.worker.profile.enabled": False, "distributed.worker.memory.monitor-interval": "1s",
-                     "distributed.admin.system-monitor.interval": "1s"}
+            # samples the task threads every 10 ms; they only wait for a runner), the memory and system
+            # monitors every 1 s instead of 0.1 s and 0.5 s, the event-loop tick every 0.5 s instead of
+            # 20 ms (1.0 -> 0.65 CPU s in a 24-run sweep of ~8 s on 2 cores)
+            quiet = {"distributed.worker.profile.enabled": False,
+                     "distributed.worker.memory.monitor-interval": "1s",
+                     "distributed.admin.system-monitor.interval": "1s",
+                     "distributed.admin.tick.interval": "500ms"}
             with dask.config.set(quiet):
                 self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                             dashboard_address=None, silence_logs=logging.ERROR)
+                                             dashboard_address=None, silence_logs=logging.ERROR,
+                                             scheduler_kwargs={"dashboard_address": ":0"})  # any free port
             self.client = Client(self._cluster)
         else:
             self.client = Client(scheduler)

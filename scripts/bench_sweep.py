@@ -59,18 +59,22 @@ def main(argv=None):
               f"{sw.default_workers()} cores, load average before: {os.getloadavg()[0]:.2f}")
         best, rows = {}, {}
         for k in range(args.rounds):
+            serial = None
             for i, (name, make) in enumerate(configs.items()):
                 startup, loop, r = _time_sweep(tasks, plant, ctl, Path(tmp) / f"round{k}-{i}", make)
                 assert all(x["status"] == "ok" for x in r), [x["error"] for x in r if x["status"] != "ok"]
                 rows[name] = {x["id"]: {a: b for a, b in x.items() if a not in sw.MACHINE_FIELDS} for x in r}
                 if name not in best or loop < best[name][1]:
                     best[name] = (startup, loop)
+                serial = loop if serial is None else serial
+                eff = "" if i == 0 else f", efficiency against this round's serial {serial / (2 * loop):.3f}"
                 print(f"  round {k + 1}: {name:<30} start-up {startup:6.2f} s, {len(r)} runs in {loop:6.2f} s "
-                      f"= {len(r) / loop:5.2f} runs/s", flush=True)
+                      f"= {len(r) / loop:5.2f} runs/s{eff}", flush=True)
         first = next(iter(rows.values()))
         same = all(v == first for v in rows.values())
         print(f"load average after: {os.getloadavg()[0]:.2f}; identical rows from every executor: {same}")
-        print(f"\n{'executor':<30} {'start-up [s]':>12} {'runs/s':>8} {'efficiency':>10}")
+        print(f"\nfastest round of each ({args.rounds} rounds)")
+        print(f"{'executor':<30} {'start-up [s]':>12} {'runs/s':>8} {'efficiency':>10}")
         rate1 = len(tasks) / best["1 local worker (serial)"][1]
         for name, (startup, loop) in best.items():
             rate = len(tasks) / loop

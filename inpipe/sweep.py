@@ -48,7 +48,8 @@ run then never meets another run's FMU instances or module state. Why a runner o
 caller's ``__main__`` (which breaks for ``python -`` and re-runs unguarded scripts). The runner is
 single-threaded when it forks (BLAS limited to one thread), so forking is safe. Nothing outlives a
 sweep: a runner exits when its supervisor closes its stdin or dies, and a run's process is killed
-(PR_SET_PDEATHSIG) when its runner dies.
+(PR_SET_PDEATHSIG) when its runner dies. A run's scratch directory is named after its runner's pid;
+the directories of a runner killed by SIGKILL are removed by the next runner to start.
 
 Nothing is lost. Each finished run is appended as one JSON line to ``runs.jsonl`` in the output
 directory (written and flushed by the main process only, so a kill leaves at most one partial last
@@ -555,7 +556,7 @@ def _fork_run(task, plant_fmu, controller_fmu, out_dir, timeout):
     import selectors
 
     r, w = os.pipe()
-    tmp = tempfile.mkdtemp(prefix="inpipe-run-")
+    tmp = tempfile.mkdtemp(prefix=f"{RUN_DIR_PREFIX}{os.getpid()}-")
     pid = os.fork()
     if pid == 0:  # the child: one run, then _exit (no cleanup handlers of the runner run twice)
         code = 0
@@ -616,6 +617,56 @@ def _fork_run(task, plant_fmu, controller_fmu, out_dir, timeout):
     return {"status": "crashed", "error": f"the run's process died ({how}) without a result", "success": None}
 
 
+#: a run's scratch directory (its FMU extractions) is ``<tmp>/inpipe-run-<runner pid>-<random>``
+RUN_DIR_PREFIX = "inpipe-run-"
+
+
+def _pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie (a killed runner whose parent died with it
+    stays a zombie until init reaps it)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            state = f.read().rpartition(b")")[2].split()[0]
+    except (OSError, IndexError):  # gone meanwhile, or no /proc: trust kill()
+        return os.path.exists(f"/proc/{pid}") or not os.path.isdir("/proc")
+    return state not in (b"Z", b"X")
+
+
+def run_dir_pid(path) -> Optional[int]:
+    """The runner pid in a run directory's name, or None if the name is not ``inpipe-run-<pid>-...``."""
+    name = Path(path).name
+    if not name.startswith(RUN_DIR_PREFIX):
+        return None
+    pid, sep, _ = name[len(RUN_DIR_PREFIX):].partition("-")
+    return int(pid) if sep and pid.isdigit() else None
+
+
+def remove_stale_run_dirs(tmp_root=None) -> list:
+    """Remove the run directories of runners that no longer exist; returns the paths removed.
+
+    A runner removes its run's directory when the run ends, but a runner killed by SIGKILL (with
+    its sweep) cannot: the next runner to start removes what the dead ones left behind. The pid in
+    the name tells whose a directory is; a directory of a live process is never touched. A sweep
+    also calls this when it ends, after its own runners have exited.
+    """
+    root = Path(tempfile.gettempdir() if tmp_root is None else tmp_root)
+    gone = []
+    with contextlib.suppress(OSError):
+        for p in root.iterdir():
+            pid = run_dir_pid(p)
+            if pid is not None and pid != os.getpid() and not _pid_alive(pid):
+                shutil.rmtree(p, ignore_errors=True)
+                if not p.exists():
+                    gone.append(p)
+    return gone
+
+
 def _runner_main() -> None:
     """A runner process: preload, say "ready", then fork one child per request until stdin closes.
 
@@ -628,6 +679,7 @@ def _runner_main() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     reply = os.dup(1)
     os.dup2(2, 1)
+    remove_stale_run_dirs()
     for m in _PRELOAD:
         importlib.import_module(m)
     _send_msg(reply, "ready")
@@ -1403,6 +1455,7 @@ def sweep(spec: dict, plant_fmu, controller_fmu, out_dir, *, workers: Optional[i
                        retry_failed=retry_failed, inject=inject)
     finally:
         ex.close()
+        remove_stale_run_dirs()
     wall = time.perf_counter() - t0
     summary = summarize(spec, rows)
     summary["executor"] = {"name": ex.name, "window": ex.window, "n_run_now": n_todo, "wall_time_s": wall,

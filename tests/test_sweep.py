@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -111,6 +112,34 @@ def test_killed_sweep_resumes_without_redoing_finished_runs(plant_fmu, controlle
     # the same command once more: nothing left to do, nothing appended
     again = subprocess.run(cmd, capture_output=True, text=True)
     assert again.returncode == 0 and _lines(rows) == after
+    # the killed runner's scratch directory (FMU extractions) went with the next runner's start
+    assert not [p for p in Path(tempfile.gettempdir()).glob(sw.RUN_DIR_PREFIX + "*")
+                if sw.run_dir_pid(p) is not None and not sw._pid_alive(sw.run_dir_pid(p))]
+
+
+def test_stale_run_directories_of_dead_runners_are_removed_and_live_ones_kept(tmp_path):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # reaped: its pid names no process (pid reuse within this test is not plausible)
+    live = os.getppid()
+    mine = os.getpid()
+    for pid in (dead.pid, live, mine):
+        (tmp_path / f"{sw.RUN_DIR_PREFIX}{pid}-abc" / "fmu").mkdir(parents=True)
+    (tmp_path / f"{sw.RUN_DIR_PREFIX}xyz").mkdir()  # not ours by the naming rule: left alone
+    (tmp_path / f"{sw.RUN_DIR_PREFIX}{dead.pid}").mkdir()  # no "-" after the pid: not the rule either
+    (tmp_path / "other-123").mkdir()
+    gone = sw.remove_stale_run_dirs(tmp_path)
+    assert gone == [tmp_path / f"{sw.RUN_DIR_PREFIX}{dead.pid}-abc"]
+    # a zombie (a killed runner whose parent died too, not yet reaped) counts as dead
+    zombie = subprocess.Popen([sys.executable, "-c", "pass"])
+    deadline = time.monotonic() + 60  # a safeguard, not a speed requirement
+    while open(f"/proc/{zombie.pid}/stat").read().rpartition(")")[2].split()[0] != "Z":
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    assert not sw._pid_alive(zombie.pid) and sw._pid_alive(os.getpid())
+    zombie.wait()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f"{sw.RUN_DIR_PREFIX}{live}-abc", f"{sw.RUN_DIR_PREFIX}{mine}-abc", f"{sw.RUN_DIR_PREFIX}xyz",
+         f"{sw.RUN_DIR_PREFIX}{dead.pid}", "other-123"])
 
 
 def test_resuming_another_sweep_is_refused_or_restarted(plant_fmu, controller_fmu, tmp_path):
@@ -183,8 +212,6 @@ def test_serial_local_pool_and_dask_give_identical_rows(plant_fmu, controller_fm
 
 
 # ------------------------------------------------------------------ the report's entry point
-# report.fig_basin's image extent is degenerate for a one-point grid; matplotlib widens it and warns
-@pytest.mark.filterwarnings("ignore:Attempting to set identical:UserWarning")
 def test_domain_sweep_has_the_shape_of_the_domain_scenario_summary(plant_fmu, controller_fmu, tmp_path):
     from inpipe.master import CosimResult
     from inpipe.report import _markdown, fig_basin, fig_tracking

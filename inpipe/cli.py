@@ -95,11 +95,32 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _grid(text):
+    """``"9x9"`` or ``"9,9"`` -> (9, 9): phi_0 points by alpha_0 points."""
+    parts = text.lower().replace(",", "x").split("x")
+    try:
+        n = tuple(int(p) for p in parts)
+    except ValueError:
+        n = ()
+    if len(n) != 2 or min(n) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected N_PHIxN_ALPHA with integers >= 1, e.g. 9x9")
+    return n
+
+
 def _cmd_report(args) -> int:
     from .report import make_report
 
+    if args.samples < 1:
+        print(f"inpipe report: --samples {args.samples}: expected an integer >= 1", file=sys.stderr)
+        return 2
     plant, controller = _fmus(args)
-    path = make_report(plant, controller, args.out, t_scale=args.t_scale, names=args.only, progress=not args.quiet)
+    try:
+        path = make_report(plant, controller, args.out, t_scale=args.t_scale, names=args.only,
+                           progress=not args.quiet, domain_grid=args.domain_grid, robustness_samples=args.samples,
+                           workers=args.workers, scheduler=args.scheduler, dask=args.dask)
+    except (ValueError, RuntimeError) as e:
+        print(f"inpipe report: {e}", file=sys.stderr)
+        return 2
     print(path)
     return 0
 
@@ -142,7 +163,19 @@ def main(argv=None) -> int:
     c.set_defaults(func=_cmd_run)
     r = sub.add_parser("report", help="build the FMUs, run every scenario, write report.md with figures")
     _common(r)
-    r.add_argument("--only", nargs="*", default=None, help="only these scenarios")
+    from .report import DOMAIN_GRID, ROBUSTNESS_SAMPLES, SECTIONS
+
+    r.add_argument("--only", nargs="*", default=None, choices=SECTIONS, metavar="SECTION",
+                   help=f"only these sections ({', '.join(SECTIONS)})")
+    r.add_argument("--domain-grid", type=_grid, default=DOMAIN_GRID, metavar="NPHIxNALPHA",
+                   help="basin grid: phi_0 over [-2, 2] rad by alpha_0 - alpha_op over [-10, 10] deg "
+                        f"[default: {DOMAIN_GRID[0]}x{DOMAIN_GRID[1]}]")
+    r.add_argument("--samples", type=int, default=ROBUSTNESS_SAMPLES,
+                   help=f"plant samples of the robustness sweep per law and variant [default: {ROBUSTNESS_SAMPLES}]")
+    r.add_argument("--workers", type=int, default=None,
+                   help="sweep workers (1: serial) or LocalCluster size [default: the machine's cores]")
+    r.add_argument("--scheduler", default=None, help="run the sweeps on this Dask scheduler (tcp://host:8786)")
+    r.add_argument("--dask", action="store_true", help="run the sweeps on a Dask LocalCluster started here")
     r.set_defaults(func=_cmd_report)
     # further commands live in their own modules; each has register(subparsers)
     import importlib

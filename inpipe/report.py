@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
-from .scenarios import references, run_scenario, scenarios, states
+# .scenarios imports python-control (~1.5 s): imported where used, so that `inpipe --help` stays quick
 
 PAPER = {
     "J_lqr": 158246446.80,   # Eq. 44
@@ -79,6 +81,8 @@ def fig_obstacle(summary, out: Path) -> list:
 
 
 def fig_tracking(summary, scn, out: Path, name: str, runs=None) -> list:
+    from .scenarios import references, states
+
     plt = _plt()
     res = summary["_results"]
     byl = {r.label: r for r in scn.runs}
@@ -133,21 +137,24 @@ def fig_tracking(summary, scn, out: Path, name: str, runs=None) -> list:
 
 
 def fig_basin(summary, out: Path) -> list:
-    plt = _plt()
-    basin = summary["basin"]
-    fig, ax = plt.subplots(1, len(basin), figsize=(4.5 * len(basin), 4), squeeze=False)
-    for a, (label, b) in zip(ax[0], basin.items()):
-        s = np.array(b["success"], dtype=float)
-        ph, da = np.array(b["grid_phi_rad"]), np.degrees(b["grid_dalpha_rad"])
-        a.imshow(s, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="auto",
-                 extent=(ph[0], ph[-1], da[0], da[-1]))
-        a.set(xlabel="phi_0 [rad]", ylabel="alpha_0 - alpha_op [deg]",
-              title=f"{label}: {100 * b['fraction']:.0f} % recover")
-    fig.tight_layout()
-    f = out / "domain_basin.png"
-    fig.savefig(f, dpi=110)
-    plt.close(fig)
-    return [f]
+    """The basin over the grid of initial states, one panel per run (the sweep's domain plot).
+
+    Takes the "domain" summary of either :func:`inpipe.sweep.domain_sweep` (which carries its sweep
+    summary) or :func:`inpipe.scenarios.run_scenario`.
+    """
+    from .sweep import plot_domain
+
+    if "sweep" in summary:
+        sweep_summary = summary["sweep"]
+    else:  # the serial scenario: the same panels from its basin and loss-of-tracking entries
+        groups = {}
+        for label, b in summary["basin"].items():
+            n = int(np.size(b["success"]))
+            groups[label] = {"grid_phi_rad": b["grid_phi_rad"], "grid_dalpha_rad": b["grid_dalpha_rad"],
+                             "success": b["success"], "fraction": b["fraction"], "n_grid": n, "n_unknown": 0,
+                             "ramp": summary.get("loss_of_tracking", {}).get(label)}
+        sweep_summary = {"groups": groups}
+    return [plot_domain(sweep_summary, out / "domain_basin.png")]
 
 
 # ------------------------------------------------------------------- report
@@ -155,18 +162,90 @@ def _verdict(ok):
     return "holds" if ok else "does not hold"
 
 
-def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=None, progress=True) -> Path:
-    """Run the scenarios and write ``out_dir/report.md`` with PNG figures and per-run CSVs."""
+#: the report's sections: the scenarios of :func:`inpipe.scenarios.scenarios`, then the robustness sweep
+SECTIONS = ("obstacle", "ramp", "disturbance", "domain", "robustness")
+#: the basin grid of the report's domain of attraction: (phi_0 values, alpha_0 - alpha_op values)
+DOMAIN_GRID = (9, 9)
+DOMAIN_PHI_RANGE = (-2.0, 2.0)        # [rad], as the "domain" scenario
+DOMAIN_DALPHA_RANGE = (-10.0, 10.0)   # [deg], as the "domain" scenario
+ROBUSTNESS_SAMPLES = 20
+ROBUSTNESS_T_END = 10.0  # [s] at t_scale 1
+
+
+def domain_axes(grid=DOMAIN_GRID) -> tuple:
+    """The (phi_0 [rad], alpha_0 - alpha_op [rad]) axes of an ``(n_phi, n_alpha)`` basin grid."""
+    n_phi, n_alpha = (int(v) for v in grid)
+    if n_phi < 1 or n_alpha < 1:
+        raise ValueError(f"domain grid = {tuple(grid)}: expected two integers >= 1 (phi_0 and alpha_0 points)")
+    return (list(np.linspace(*DOMAIN_PHI_RANGE, n_phi)),
+            list(np.radians(np.linspace(*DOMAIN_DALPHA_RANGE, n_alpha))))
+
+
+def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=None, progress=True, *,
+                domain_grid=DOMAIN_GRID, robustness_samples: int = ROBUSTNESS_SAMPLES,
+                workers: Optional[int] = None, scheduler: Optional[str] = None, dask: bool = False) -> Path:
+    """Run the scenarios and the sweeps; write ``out_dir/report.md`` with PNG figures and per-run files.
+
+    Parameters
+    ----------
+    plant_fmu, controller_fmu : path
+        Built FMUs.
+    out_dir : path
+        Output directory: ``report.md``, ``summary.json``, the figures, and one directory per section.
+    t_scale : float
+        Scales every horizon (:func:`inpipe.scenarios.scenarios`).
+    names : sequence of str or None
+        Sections to run, of :data:`SECTIONS` (default all).
+    progress : bool
+        Progress output.
+    domain_grid : (int, int)
+        Basin grid of the domain of attraction: phi_0 points over [-2, 2] rad, alpha_0 - alpha_op
+        points over [-10, 10] deg.
+    robustness_samples : int
+        Plant samples of the Monte Carlo robustness sweep (per law and Table 1 variant).
+    workers, scheduler, dask
+        Executor of the two sweeps, as :func:`inpipe.sweep.sweep` (default: a local pool over the
+        machine's cores).
+
+    Notes
+    -----
+    The domain of attraction and the robustness claims come from :mod:`inpipe.sweep`, whose results
+    are kept in ``out_dir/domain`` and ``out_dir/robustness``: a report run again with the same FMUs
+    (by :func:`inpipe.sweep.fmu_identity`) and options resumes them instead of redoing finished runs;
+    other FMUs or options start them over.
+    """
+    from .scenarios import run_scenario, scenarios
+    from .sweep import domain_sweep, robustness_spec, sweep
+
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     S = scenarios(t_scale)
-    names = list(S) if names is None else list(names)
+    names = list(SECTIONS) if names is None else list(names)
+    unknown = [n for n in names if n not in SECTIONS]
+    if unknown:
+        raise ValueError(f"report sections {unknown}: expected some of {', '.join(SECTIONS)}")
+    grid_phi, grid_dalpha = domain_axes(domain_grid)
+    if int(robustness_samples) != robustness_samples or robustness_samples < 1:
+        raise ValueError(f"robustness_samples = {robustness_samples!r}: expected an integer >= 1")
+    out.mkdir(parents=True, exist_ok=True)
+    executor = {"workers": workers, "scheduler": scheduler, "dask": dask}
     sums, figs, timing = {}, {}, {}
     for n in names:
         t = time.perf_counter()
-        if progress:
-            print(f"scenario {n}: {len(S[n].runs)} runs ...", flush=True)
-        sums[n] = run_scenario(S[n], plant_fmu, controller_fmu, out, progress=progress)
+        if n == "domain":
+            if progress:
+                print(f"sweep domain: {len(S[n].runs)} ramp runs and a {len(grid_phi)} x {len(grid_dalpha)} grid "
+                      f"per run ...", flush=True)
+            sums[n] = domain_sweep(plant_fmu, controller_fmu, out / n, t_scale=t_scale, grid_phi=grid_phi,
+                                   grid_dalpha=grid_dalpha, progress=progress, **executor)
+        elif n == "robustness":
+            spec = robustness_spec(samples=robustness_samples, t_end=max(ROBUSTNESS_T_END * t_scale, 0.05))
+            if progress:
+                print(f"sweep robustness: {robustness_samples} samples per law and variant ...", flush=True)
+            sums[n] = sweep(spec, plant_fmu, controller_fmu, out / n, progress=progress, restart=True, **executor)
+        else:
+            if progress:
+                print(f"scenario {n}: {len(S[n].runs)} runs ...", flush=True)
+            sums[n] = run_scenario(S[n], plant_fmu, controller_fmu, out, progress=progress)
         timing[n] = time.perf_counter() - t
         if n == "obstacle":
             figs[n] = fig_obstacle(sums[n], out)
@@ -174,7 +253,9 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
             figs[n] = fig_tracking(sums[n], S[n], out, n)
         elif n == "domain":
             figs[n] = fig_tracking(sums[n], S[n], out, "domain_tracking") + fig_basin(sums[n], out)
-    lines = _markdown(S, sums, figs, timing, t_scale)
+        elif n == "robustness":
+            figs[n] = [Path(sums[n]["files"]["plot"])]
+    lines = _markdown(S, sums, figs, timing, t_scale, out)
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     clean = {n: {k: v for k, v in s.items() if k != "_results"} for n, s in sums.items()}
@@ -182,7 +263,7 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
     return path
 
 
-def _markdown(S, sums, figs, timing, t_scale):
+def _markdown(S, sums, figs, timing, t_scale, out=None):
     L = ["# Reproduction report", "",
          "Each claim of the paper (shared/000_60830d8c78510446.txt, Sec. 4) beside what this project measured, "
          "from the runs listed under each scenario (CSV files beside this report). Printed-versus-recomputed "
@@ -253,21 +334,63 @@ def _markdown(S, sums, figs, timing, t_scale):
                            _verdict(m["LQR"]["max_abs_phi"] < 0.1 * m["feedforward"]["max_abs_phi"])))
     if "domain" in sums:
         lo = sums["domain"]["loss_of_tracking"]
+        basin = sums["domain"].get("basin", {})
         for lab, key in (("LQR", "lqr"), ("pole placement", "pp")):
             for run_label, v in lo.items():
                 if not run_label.startswith(lab):
                     continue
                 meas = (f"tracked to the end ({_fmt(v.get('t_end_s'))} s, z = {_fmt(v.get('z_end_m'))} m)"
                         if not v["lost"] else f"lost at t = {_fmt(v['t_lost_s'])} s, z = {_fmt(v['z_lost_m'])} m")
+                b = basin.get(run_label)
+                if b and b.get("fraction") is not None:
+                    meas += (f"; {100 * b['fraction']:.0f} % of the {len(b['grid_phi_rad'])} x "
+                             f"{len(b['grid_dalpha_rad'])} grid of initial offsets recover")
                 claims.append((f"domain of attraction, {run_label} (Fig. 10)",
                                f"about {PAPER[f'doa_{key}_m']:g} m, {PAPER[f'doa_{key}_s']:g} s", meas,
                                _verdict(v["lost"] and v["z_lost_m"] is not None and
                                         0.5 * PAPER[f"doa_{key}_m"] <= v["z_lost_m"] <= 2 * PAPER[f"doa_{key}_m"])))
+    if "domain" in sums:  # the paper's ranking: pole placement's domain (7 m) beyond LQR's (3 m)
+        lo = sums["domain"]["loss_of_tracking"]
+        for suffix in ("", ", I_wheel = 1e-4"):
+            lq, pp = lo.get("LQR" + suffix), lo.get("pole placement" + suffix)
+            if not lq or not pp:
+                continue
+
+            def reach(v):  # distance [m] tracked: until lost, or the whole run
+                return v.get("z_lost_m") if v.get("lost") else v.get("z_end_m")
+
+            zl, zp = reach(lq), reach(pp)
+            if zl is None or zp is None:
+                continue
+            claims.append((f"pole placement keeps tracking farther than LQR (Sec. 4.4){suffix}",
+                           f"{PAPER['doa_pp_m']:g} m vs {PAPER['doa_lqr_m']:g} m",
+                           f"pole placement {_fmt(zp)} m ({'lost' if pp['lost'] else 'not lost'}) vs LQR {_fmt(zl)} m "
+                           f"({'lost' if lq['lost'] else 'not lost'})",
+                           _verdict(zp > zl)))
+    if "robustness" in sums:
+        g = sums["robustness"]["groups"]
+        for var, suffix in (("table1", "Table 1"), ("iwheel_1e-4", "I_wheel = 1e-4")):
+            lq = next((v for v in g.values() if v["law"] == "lqr" and v["variant"] == var), None)
+            pp = next((v for v in g.values() if v["law"] == "pole_placement" and v["variant"] == var), None)
+            if lq is None or pp is None or lq["success_rate"] is None or pp["success_rate"] is None:
+                continue
+            claims.append((f"LQR the more robust law (Sec. 5), under Table 1 uncertainty, {suffix} nominal",
+                           "robustness superiority of LQR (shown there against a disturbance only)",
+                           f"ramp tracked in {100 * lq['success_rate']:.0f} % (LQR) vs "
+                           f"{100 * pp['success_rate']:.0f} % (pole placement) of {lq['n']} sampled plants",
+                           _verdict(lq["success_rate"] > pp["success_rate"]) +
+                           (" (equal rates)" if lq["success_rate"] == pp["success_rate"] else "")))
     L += ["## Claims", "", "| claim | paper | measured here | verdict |", "|---|---|---|---|"]
     for c in claims:
         L.append("| " + " | ".join(s.replace("|", "\\|") for s in c) + " |")
     L.append("")
+    def link(f):
+        return Path(os.path.relpath(f, out)).as_posix() if out is not None else Path(f).name
+
     for n, s in sums.items():
+        if n == "robustness":
+            L += _robustness_markdown(s, timing[n], figs.get(n, []), link)
+            continue
         scn = S[n]
         L += [f"## {scn.title}", "", scn.description, "", f"*Model:* {scn.model_choice}", "",
               f"Wall time of the scenario: {timing[n]:.1f} s.", ""]
@@ -286,10 +409,13 @@ def _markdown(S, sums, figs, timing, t_scale):
         if n == "domain":
             for lab, b in s["basin"].items():
                 L.append(f"- basin ({lab}): {100 * b['fraction']:.0f} % of the {len(b['grid_phi_rad'])} x "
-                         f"{len(b['grid_dalpha_rad'])} grid of (phi_0, alpha_0 - alpha_op) recover")
+                         f"{len(b['grid_dalpha_rad'])} grid of (phi_0, alpha_0 - alpha_op) recover"
+                         + (f" ({b['n_unknown']} runs without a result)" if b.get("n_unknown") else ""))
+            if "sweep" in s:
+                L.append(_sweep_line(s["sweep"], n))
             L.append("")
         for f in figs.get(n, []):
-            L += [f"![{f.stem}]({f.name})", ""]
+            L += [f"![{Path(f).stem}]({link(f)})", ""]
     L += ["## Notes", "",
           "- J (tracking) is 1/2 integral of (x - x_ref)' Q (x - x_ref) + (u - u_op)' R (u - u_op) dt (Eq. 28 first "
           "line, about the reference); J (Eq. 44 literal) puts the raw x and u in the same integral, as Eq. 44 is "
@@ -297,4 +423,39 @@ def _markdown(S, sums, figs, timing, t_scale):
           "- Disturbance d(t) = sin(t) N.m enters T_m; the paper does not say where it enters.",
           "- Eq. 42's ramp is read as a deviation from alpha_op (as Fig. 13 states); the controller FMU's "
           "alpha_ref_0 = 0 gives the literal reading."]
+    return L
+
+
+def _sweep_line(summary, where):
+    ex = summary.get("executor", {})
+    spec = summary["spec"]
+    st = ", ".join(f"{k} {v}" for k, v in summary["status"].items() if v)
+    horizon = f"grid runs {spec['t_end']:g} s, ramp runs {spec['ramp_t_end']:g} s" if spec["kind"] == "domain" \
+        else f"runs {spec['t_end']:g} s"
+    n, now = summary["n_runs"], ex.get("n_run_now", 0)
+    if now >= n:
+        how = f"all run now on {ex.get('name', '?')} in {ex.get('wall_time_s', 0.0):.1f} s"
+    elif now == 0:
+        how = f"all resumed from an earlier run of this report (`{where}/runs.jsonl`)"
+    else:
+        how = (f"{now} run now on {ex.get('name', '?')} in {ex.get('wall_time_s', 0.0):.1f} s, {n - now} resumed "
+               f"from `{where}/runs.jsonl`")
+    return f"- sweep (`inpipe sweep {spec['kind']}`): {n} runs ({st}; {horizon}); {how}"
+
+
+def _robustness_markdown(s, wall, figs, link):
+    from .sweep import summary_table
+
+    spec = s["spec"]
+    L = ["## Robustness over Table 1 uncertainty (Monte Carlo sweep)", "",
+         "Each law is designed on the nominal Table 1 values (as printed, or with I_wheel = 1e-4 kg m^2) with the "
+         "discrete design at 1 ms on the 'lagrange' equations; each sampled plant gets values drawn per parameter "
+         "(spreads below, assumed: the paper states none) and tracks the ramp of Eq. 41-42. Success: the run "
+         "completes and tracking is never lost (|e_alpha| <= 0.05 rad, |e_phi| <= 0.5 rad). Sample i depends only "
+         f"on (seed {spec['seed']}, i): every law sees the same plants.", "",
+         "Spreads: " + "; ".join(f"{u['name']} {u['kind']} {u['spread']:g}" for u in spec["uncertainty"]) + ".", "",
+         f"Wall time of the sweep: {wall:.1f} s.", "", "```", summary_table(s), "```", "",
+         _sweep_line(s, "robustness"), ""]
+    for f in figs:
+        L += [f"![{Path(f).stem}]({link(f)})", ""]
     return L

@@ -153,7 +153,7 @@ def scenarios(t_scale: float = 1.0) -> dict:
                  may_fail=True)),
             "disturbance"),
         Scenario(
-            "domain", "Domain of attraction (Fig. 10), serial",
+            "domain", "Domain of attraction (Fig. 10)",
             "The nonlinear plant tracks the ramp of Eq. 41-42 away from the operating point at which both laws "
             "were designed (alpha_op = 5 deg), until tracking is lost (|e_alpha| > 0.05 rad or |e_phi| > 0.5 rad, "
             "or the plant reports alpha at 89 deg). The distance z travelled and the time until then are the "

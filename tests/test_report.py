@@ -1,21 +1,64 @@
 """The main job end to end, with every horizon shortened (t_scale) to keep the test quick."""
 import json
 
-from inpipe.report import make_report
+import pytest
+
+from inpipe import sweep as sw
+from inpipe.report import SECTIONS, make_report
 
 
 def test_report_is_written_with_figures_and_claims(plant_fmu, controller_fmu, tmp_path):
-    path = make_report(plant_fmu, controller_fmu, tmp_path, t_scale=0.02, progress=False)
+    # t_scale 0.02: ramps 60 s -> 1.2 s, domain ramp 250 s -> 5 s; a 3 x 2 basin grid and 2 plant samples
+    # keep the two sweeps to 28 + 8 runs
+    path = make_report(plant_fmu, controller_fmu, tmp_path, t_scale=0.02, progress=False, domain_grid=(3, 2),
+                       robustness_samples=2, workers=2)
     text = path.read_text()
     assert "## Claims" in text and "| claim | paper | measured here | verdict |" in text
-    for fig in ("obstacle.png", "ramp.png", "disturbance.png", "domain_tracking.png", "domain_basin.png"):
+    for fig in ("obstacle.png", "ramp.png", "disturbance.png", "domain_tracking.png", "domain_basin.png",
+                "robustness/robustness.png"):
         assert (tmp_path / fig).stat().st_size > 10_000
         assert f"]({fig})" in text
     # each scenario left its per-run CSVs and a summary
-    for scn in ("obstacle", "ramp", "disturbance", "domain"):
+    for scn in ("obstacle", "ramp", "disturbance"):
         summary = json.loads((tmp_path / scn / "summary.json").read_text())
         assert summary["runs"] and all((tmp_path / scn).glob("*.csv"))
     # the claims rows carry measured values, and Table 2's unstable gain is reported as a failed run
     rows = [line for line in text.splitlines() if line.startswith("| ") and "verdict" not in line]
     assert len(rows) > 10
     assert "Table 2's pole-placement gain tracks the ramp" in text and "run failed" in text
+
+    # the domain of attraction comes from the sweep: one row per run in domain/runs.jsonl, the 4 ramp runs
+    # (law x Table 1 variant) and the 3 x 2 grid per law and variant
+    dom = sw.read_rows(tmp_path / "domain")
+    assert len(dom) == 4 * (1 + 3 * 2) and len({r["id"] for r in dom}) == len(dom)
+    assert sorted({r["role"] for r in dom}) == ["grid", "ramp"]
+    assert sorted(tmp_path.joinpath("domain", "ramp").glob("*.csv"))  # the tracking figure's trajectories
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    sweep_groups = summary["domain"]["sweep"]["groups"]
+    for label, b in summary["domain"]["basin"].items():
+        # the report's basin is the sweep's, and its claim row quotes the same fraction
+        assert b["success"] == sweep_groups[label]["success"] and len(b["grid_phi_rad"]) == 3
+        assert f"domain of attraction, {label} (Fig. 10)" in text
+        assert f"{100 * b['fraction']:.0f} % of the 3 x 2 grid of initial offsets recover" in text
+    # robustness: 2 samples x 2 laws x 2 variants, and one claim row per variant
+    rob = sw.read_rows(tmp_path / "robustness")
+    assert len(rob) == 8 and {r["sample"] for r in rob} == {0, 1}
+    assert text.count("LQR the more robust law (Sec. 5)") == 2
+
+    # run again with the same FMUs and options: the sweeps resume, no run is redone
+    again = make_report(plant_fmu, controller_fmu, tmp_path, t_scale=0.02, progress=False, domain_grid=(3, 2),
+                        robustness_samples=2, workers=2, names=["domain", "robustness"])
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["domain"]["sweep"]["executor"]["n_run_now"] == 0
+    assert summary["robustness"]["executor"]["n_run_now"] == 0
+    assert sw.read_rows(tmp_path / "domain") == dom and "all resumed from an earlier run of this report" in again.read_text()
+
+
+def test_report_refuses_unknown_sections_and_bad_grids_before_running(plant_fmu, controller_fmu, tmp_path):
+    with pytest.raises(ValueError, match="'basin'.*" + ", ".join(SECTIONS)):
+        make_report(plant_fmu, controller_fmu, tmp_path, names=["basin"])
+    with pytest.raises(ValueError, match=r"\(0, 9\).*>= 1"):
+        make_report(plant_fmu, controller_fmu, tmp_path, domain_grid=(0, 9))
+    with pytest.raises(ValueError, match="robustness_samples = 0"):
+        make_report(plant_fmu, controller_fmu, tmp_path, robustness_samples=0)
+    assert not list(tmp_path.iterdir())  # refused before anything was written

@@ -4,8 +4,10 @@ The same sweep each time (a robustness sweep: LQR, I_wheel = 1e-4 kg m^2, nomina
 plants drawn with a fixed seed, ramp of Eq. 41-42 over --t-end seconds), each run in its own process
 as in every sweep. Executor start-up (runner processes importing the preload; the LocalCluster) is
 timed apart and not counted in the rate: a sweep pays it once. Each configuration runs --rounds
-times and the fastest round counts, since the machine may be shared. Parallel efficiency is
-rate(N workers) / (N rate(1 worker)); the goal is >= 0.9 on 2 cores.
+times; printed are the fastest round of each, and the median and range over the rounds of each
+round's parallel run against the serial run just before it (the paired figure, robust to a shared
+machine's slow spells). Parallel efficiency is rate(N workers) / (N rate(1 worker)); the goal is
+>= 0.9 on 2 cores.
 
 Usage: python scripts/bench_sweep.py [--samples 24] [--t-end 5] [--rounds 2]
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -57,7 +60,7 @@ def main(argv=None):
         ctl = build_fmu("InPipeController", tmp)
         print(f"{len(tasks)} runs of {args.t_end:g} s robot time (LQR, lagrange plant, I_wheel = 1e-4), "
               f"{sw.default_workers()} cores, load average before: {os.getloadavg()[0]:.2f}")
-        best, rows = {}, {}
+        best, rows, paired = {}, {}, {}
         for k in range(args.rounds):
             serial = None
             for i, (name, make) in enumerate(configs.items()):
@@ -68,6 +71,8 @@ def main(argv=None):
                     best[name] = (startup, loop)
                 serial = loop if serial is None else serial
                 eff = "" if i == 0 else f", efficiency against this round's serial {serial / (2 * loop):.3f}"
+                if i:
+                    paired.setdefault(name, []).append(serial / (2 * loop))
                 print(f"  round {k + 1}: {name:<30} start-up {startup:6.2f} s, {len(r)} runs in {loop:6.2f} s "
                       f"= {len(r) / loop:5.2f} runs/s{eff}", flush=True)
         first = next(iter(rows.values()))
@@ -80,6 +85,12 @@ def main(argv=None):
             rate = len(tasks) / loop
             n = 1 if name.startswith("1 ") else 2
             print(f"{name:<30} {startup:>12.2f} {rate:>8.3f} {rate / (n * rate1):>10.3f}")
+        # the paired figure: each round's parallel run against the serial run just before it, so that
+        # a slow spell of a shared machine affects both sides of a ratio
+        print(f"\nparallel efficiency against the same round's serial run ({args.rounds} rounds)")
+        print(f"{'executor':<30} {'median':>8} {'min':>8} {'max':>8}")
+        for name, e in paired.items():
+            print(f"{name:<30} {statistics.median(e):>8.3f} {min(e):>8.3f} {max(e):>8.3f}")
 
 
 if __name__ == "__main__":

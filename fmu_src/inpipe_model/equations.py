@@ -57,6 +57,14 @@ C21 = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
 N_STATES = 5
 
 
+def _tan_terms(alpha):
+    """tan(alpha), sec^2 = 1 + tan^2, tan sec^2 = S/C^3 and its derivative sec^2 (1 + 3 tan^2)."""
+    t = math.tan(alpha)
+    sec2 = 1.0 + t * t
+    ts2 = t * sec2
+    return t, sec2, ts2, sec2 * (1.0 + 3.0 * t * t)
+
+
 class EquationSet:
     """Common part of the three models.
 
@@ -176,22 +184,33 @@ class PaperEquations(EquationSet):
         x2 = y[1]
         x3 = y[2]
         x4 = y[3]
-        t = math.tan(x3)
-        sec2 = 1.0 + t * t
-        ts2 = t * sec2
-        dts2 = sec2 * (1.0 + 3.0 * t * t)  # d(t sec2)/dx3
-        D1 = self.c_b + self.c_R * t * t
-        dD1 = 2.0 * self.c_R * ts2
+        t, sec2, ts2, dts2 = _tan_terms(x3)
         N2 = self.c_g * sec2 * x4 - 2.0 * self.c_R * ts2 * x4 * x2 - self.c_f * math.sin(x3) + T_m
         dN2 = 2.0 * self.c_g * ts2 * x4 - 2.0 * self.c_R * dts2 * x4 * x2 - self.c_f * math.cos(x3)
+        return self._jacobian(y, t, sec2, ts2, N2, dN2,
+                              dN2_dx4=self.c_g * sec2 - 2.0 * self.c_R * ts2 * x2,
+                              dx4_dx2=(2.0 * self.c_R * ts2 * x2 - self.c_g * sec2) / self.c_w,
+                              dx4_dx3=(self.c_R * dts2 * x2 * x2 - 2.0 * self.c_g * ts2 * x2) / self.c_w)
+
+    def _jacobian(self, y, t, sec2, ts2, N2, dN2, dN2_dx4, dx4_dx2, dx4_dx3):
+        """The 5 x 5 Jacobian of a model of the shape x2' = N2 / D1(x3), x4' = N4 / c_w.
+
+        Both the paper's and the Euler-Lagrange equations have it: they share D1 (Eq. 7) and the
+        term -2 c_R t sec^2 x4 x2 of N2, and differ in N2 (given with dN2 = dN2/dx3 and dN2/dx4) and
+        in the x4 row (given as dx4/dx2, dx4/dx3).
+        """
+        x2 = y[1]
+        x4 = y[3]
+        D1 = self.c_b + self.c_R * t * t
+        dD1 = 2.0 * self.c_R * ts2
         J = np.zeros((5, 5))
         J[0, 1] = 1.0
         J[1, 1] = -2.0 * self.c_R * ts2 * x4 / D1
         J[1, 2] = (dN2 * D1 - N2 * dD1) / (D1 * D1)
-        J[1, 3] = (self.c_g * sec2 - 2.0 * self.c_R * ts2 * x2) / D1
+        J[1, 3] = dN2_dx4 / D1
         J[2, 3] = 1.0
-        J[3, 1] = (2.0 * self.c_R * ts2 * x2 - self.c_g * sec2) / self.c_w
-        J[3, 2] = (self.c_R * dts2 * x2 * x2 - 2.0 * self.c_g * ts2 * x2) / self.c_w
+        J[3, 1] = dx4_dx2
+        J[3, 2] = dx4_dx3
         self._fill_z_row(J, x2, t, sec2)
         return J
 
@@ -226,24 +245,13 @@ class LagrangeEquations(PaperEquations):
         x2 = y[1]
         x3 = y[2]
         x4 = y[3]
-        t = math.tan(x3)
-        sec2 = 1.0 + t * t
-        ts2 = t * sec2
-        dts2 = sec2 * (1.0 + 3.0 * t * t)
-        D1 = self.c_b + self.c_R * t * t
-        dD1 = 2.0 * self.c_R * ts2
+        t, sec2, ts2, dts2 = _tan_terms(x3)
         N2 = T_m - self.c_f * math.sin(x3) - self.c_g * t - 2.0 * self.c_R * ts2 * x4 * x2
         dN2 = -self.c_f * math.cos(x3) - self.c_g * sec2 - 2.0 * self.c_R * dts2 * x4 * x2
-        J = np.zeros((5, 5))
-        J[0, 1] = 1.0
-        J[1, 1] = -2.0 * self.c_R * ts2 * x4 / D1
-        J[1, 2] = (dN2 * D1 - N2 * dD1) / (D1 * D1)
-        J[1, 3] = -2.0 * self.c_R * ts2 * x2 / D1
-        J[2, 3] = 1.0
-        J[3, 1] = 2.0 * self.c_R * ts2 * x2 / self.c_w
-        J[3, 2] = self.c_R * dts2 * x2 * x2 / self.c_w
-        self._fill_z_row(J, x2, t, sec2)
-        return J
+        return self._jacobian(y, t, sec2, ts2, N2, dN2,
+                              dN2_dx4=-2.0 * self.c_R * ts2 * x2,
+                              dx4_dx2=2.0 * self.c_R * ts2 * x2 / self.c_w,
+                              dx4_dx3=self.c_R * dts2 * x2 * x2 / self.c_w)
 
 
 class Eq33Equations(EquationSet):

@@ -258,6 +258,13 @@ def domain_spec(laws=LAWS, variants=tuple(VARIANTS), grid_phi=None, grid_dalpha=
     o = scn.options
     if mode not in ("regulate", "track"):
         raise ValueError(f"mode = {mode!r}: expected 'regulate' or 'track'")
+    dalpha = _axis("grid_dalpha", o["grid_alpha"] if grid_dalpha is None else grid_dalpha)
+    alpha_max = math.radians(89.0)  # the plant FMU's default alpha_max
+    beyond = [da for da in dalpha if not abs(ALPHA_OP + da) < alpha_max]
+    if beyond:
+        raise ValueError(f"grid_dalpha value {beyond[0]!r} rad puts alpha_0 = alpha_op + dalpha = "
+                         f"{ALPHA_OP + beyond[0]:.6g} rad at or beyond the plant's alpha_max = {alpha_max:.6g} rad "
+                         "(89 deg): expected |alpha_op + dalpha| < alpha_max")
     ramp = float(scn.runs[0].t_end if ramp_t_end is None else ramp_t_end)
     if not (math.isfinite(ramp) and ramp >= 0):
         raise ValueError(f"ramp_t_end = {ramp!r} s: expected a finite value >= 0 (0: no ramp runs)")
@@ -269,7 +276,7 @@ def domain_spec(laws=LAWS, variants=tuple(VARIANTS), grid_phi=None, grid_dalpha=
         "design": "discrete",
         "mode": mode,
         "grid_phi": _axis("grid_phi", o["grid_phi"] if grid_phi is None else grid_phi),
-        "grid_dalpha": _axis("grid_dalpha", o["grid_alpha"] if grid_dalpha is None else grid_dalpha),
+        "grid_dalpha": dalpha,
         "grid_phi_dot": _axis("grid_phi_dot", grid_phi_dot),
         "grid_alpha_dot": _axis("grid_alpha_dot", grid_alpha_dot),
         "t_end": _positive("t_end", o["grid_t_end"] if t_end is None else t_end),
@@ -916,6 +923,7 @@ class DaskExecutor:
     """
 
     name = "dask"
+    CONNECT_TIMEOUT = 20.0  # [s] to reach a scheduler given by address
 
     def __init__(self, scheduler: Optional[str] = None, workers: Optional[int] = None):
         from distributed import Client, LocalCluster
@@ -941,7 +949,12 @@ class DaskExecutor:
                                              scheduler_kwargs={"dashboard_address": ":0"})  # any free port
             self.client = Client(self._cluster)
         else:
-            self.client = Client(scheduler)
+            try:
+                self.client = Client(scheduler, timeout=self.CONNECT_TIMEOUT)
+            except (OSError, TimeoutError, ValueError, TypeError) as e:
+                raise RuntimeError(f"no Dask scheduler reachable at {scheduler!r} within {self.CONNECT_TIMEOUT:g} s "
+                                   f"({type(e).__name__}: {e}); expected the address of a running scheduler, "
+                                   "e.g. tcp://host:8786") from None
         self.window = max(2 * sum(self.client.nthreads().values()), 2)
 
     def check(self, plant_fmu, controller_fmu):
@@ -1577,6 +1590,9 @@ def _cmd_sweep(args) -> int:
             spec = robustness_spec(laws=args.laws, variants=args.variants, samples=args.samples, seed=args.seed,
                                    t_end=10.0 if args.t_end is None else args.t_end, spreads=spreads,
                                    equations=args.equations)
+        if args.workers is not None and args.workers < 1:
+            raise ValueError(f"--workers {args.workers}: expected an integer >= 1")
+        _positive("--timeout", args.timeout)
     except (ValueError, argparse.ArgumentTypeError) as e:
         print(f"inpipe sweep {args.kind}: {e}", file=sys.stderr)
         return 2

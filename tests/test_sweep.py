@@ -64,6 +64,67 @@ def test_bad_specifications_are_refused_naming_the_value():
         sw.robustness_spec(laws=["pid"])
     with pytest.raises(ValueError, match="mode"):
         sw.domain_spec(mode="hover")
+    with pytest.raises(ValueError, match=r"grid_phi = \[nan\]"):
+        sw.domain_spec(grid_phi=[float("nan")])
+    # alpha_op = 5 deg + 84.5 deg is past the plant's 89 deg: refused before any run, with the value
+    with pytest.raises(ValueError, match=r"grid_dalpha value 1.47\d* rad .* alpha_max"):
+        sw.domain_spec(grid_dalpha=[0.0, np.radians(84.5)])
+    with pytest.raises(ValueError, match="t_end = 0.0"):
+        sw.robustness_spec(t_end=0.0)
+    with pytest.raises(ValueError, match="samples = 2.5"):
+        sw.robustness_spec(samples=2.5)
+
+
+def test_sweep_command_refuses_bad_values_before_building_anything(tmp_path, capsys):
+    from inpipe.cli import main
+
+    build = tmp_path / "build"
+    for argv, what in ((["domain", "--phi", "1:2:0"], "'1:2:0': expected START:STOP:N"),
+                       (["domain", "--dalpha", "0,90"], "grid_dalpha value 1.57"),
+                       (["robustness", "--spread", "mu=1.5"], "spread of mu = 1.5"),
+                       (["robustness", "--spread", "mass=0.1"], "'mass' is not uncertain"),
+                       (["robustness", "--samples", "0"], "samples = 0"),
+                       (["robustness", "--workers", "0"], "--workers 0: expected an integer >= 1"),
+                       (["robustness", "--timeout", "nan"], "--timeout = nan")):
+        assert main(["sweep", *argv, "--build", str(build), "--out", str(tmp_path / "out")]) == 2
+        assert what in capsys.readouterr().err
+    assert not build.exists() and not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------ summaries (pure: rows made up here)
+def _row(group, role="grid", status="ok", success=True, index=None, metrics=None, loss=None, **kw):
+    return dict(kw, group=group, role=role, status=status, success=success, index=index, metrics=metrics or {},
+                loss=loss or {}, error="" if status == "ok" else "boom")
+
+
+def test_domain_summary_averages_the_rate_axes_and_counts_runs_without_a_result():
+    spec = sw.domain_spec(laws=["lqr"], variants=["table1"], grid_phi=[-1.0, 1.0], grid_dalpha=[0.0],
+                          grid_phi_dot=[0.0, 0.5])
+    g = "LQR"
+    rows = [_row(g, index=[0, 0, 0, 0], success=True), _row(g, index=[0, 0, 1, 0], success=False, status="failed"),
+            _row(g, index=[0, 1, 0, 0], success=None, status="timeout")]  # (0, 1, 1, 0) not run yet
+    s = sw.summarize(spec, rows)["groups"][g]
+    # the image is the mean over the rate axes of the known runs: 1 of 2 at phi_0 = -1, unknown at +1
+    assert s["success"] == [[0.5, None]]
+    assert (s["n_grid"], s["n_done"], s["n_success"], s["n_unknown"]) == (4, 3, 1, 2)
+    assert s["fraction"] == 1 / 4 and s["fraction_of_known"] == 1 / 2
+    assert s["status"] == {"ok": 1, "failed": 1, "timeout": 1, "crashed": 0, "error": 0}
+
+
+def test_robustness_summary_counts_every_run_and_takes_quantiles_of_the_completed_ones():
+    spec = sw.robustness_spec(laws=["lqr"], variants=["table1"], samples=5)
+    g = "LQR"
+    J = [1.0, 2.0, 3.0, 4.0]
+    rows = [_row(g, role="sample", metrics={"J_tracking": j}) for j in J]
+    rows.append(_row(g, role="sample", status="failed", success=False, metrics={"J_tracking": 1e9},
+                     loss={"lost": True, "t_lost_s": 0.25}))
+    s = sw.summarize(spec, rows)["groups"][g]
+    assert (s["n"], s["n_success"], s["n_simulated"]) == (5, 4, 5) and s["success_rate"] == 0.8
+    # the failed run's J (a diverging run) is not in the spread; numpy's linear quantiles of the rest
+    q = s["J_tracking"]
+    assert q["n"] == 4 and (q["min"], q["median"], q["max"]) == (1.0, 2.5, 4.0)
+    assert q["p5"] == pytest.approx(np.quantile(J, 0.05)) and q["mean"] == 2.5
+    assert s["t_lost_s"]["median"] == 0.25
 
 
 def test_domain_tasks_cover_the_grid_per_law_and_variant():
@@ -209,6 +270,39 @@ def test_serial_local_pool_and_dask_give_identical_rows(plant_fmu, controller_fm
     assert _stable(got["dask"]) == _stable(got["serial"])  # bit for bit: JSON keeps every float's repr
     assert all(r["worker"].rsplit(":", 1)[1] != str(os.getpid()) for r in got["dask"])  # ran on Dask workers
     assert {r["status"] for r in got["serial"]} == {"ok"}
+
+
+def test_a_dask_scheduler_given_by_address_runs_the_same_rows(plant_fmu, controller_fmu, tmp_path):
+    from distributed import LocalCluster
+
+    spec = sw.robustness_spec(samples=2, seed=3, t_end=0.2, **TINY)
+    serial = sw.sweep(spec, plant_fmu, controller_fmu, tmp_path / "serial", workers=1, progress=False, plots=False)
+    assert serial["executor"]["name"] == "serial"
+    # an "external" cluster: started here, reached only through its address, as --scheduler does
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        s = sw.sweep(spec, plant_fmu, controller_fmu, tmp_path / "remote", scheduler=cluster.scheduler_address,
+                     progress=False, plots=False)
+        assert s["executor"]["name"] == "dask"
+        assert _stable(sw.read_rows(tmp_path / "remote")) == _stable(sw.read_rows(tmp_path / "serial"))
+        ex = sw.DaskExecutor(cluster.scheduler_address)
+        try:  # FMUs the workers cannot see are refused before any run, naming the file
+            with pytest.raises(RuntimeError, match="nowhere.fmu is not visible on Dask workers"):
+                ex.check(tmp_path / "nowhere.fmu", controller_fmu)
+        finally:
+            ex.close()
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(plant_fmu, controller_fmu, tmp_path, monkeypatch):
+    import socket
+
+    with socket.socket() as sock:  # a port nobody listens on: bound, then closed
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    monkeypatch.setattr(sw.DaskExecutor, "CONNECT_TIMEOUT", 2.0)
+    spec = sw.robustness_spec(samples=1, t_end=0.05, **TINY)
+    with pytest.raises(RuntimeError, match=f"no Dask scheduler reachable at 'tcp://127.0.0.1:{port}' within 2 s"):
+        sw.sweep(spec, plant_fmu, controller_fmu, tmp_path, scheduler=f"tcp://127.0.0.1:{port}", progress=False)
+    assert sw.read_rows(tmp_path) == []
 
 
 # ------------------------------------------------------------------ the report's entry point

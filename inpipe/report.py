@@ -214,8 +214,7 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
     (by :func:`inpipe.sweep.fmu_identity`) and options resumes them instead of redoing finished runs;
     other FMUs or options start them over.
     """
-    from .scenarios import run_scenario, scenarios
-    from .sweep import domain_sweep, robustness_spec, sweep
+    from .scenarios import scenarios
 
     out = Path(out_dir)
     S = scenarios(t_scale)
@@ -226,41 +225,70 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
     grid_phi, grid_dalpha = domain_axes(domain_grid)
     if int(robustness_samples) != robustness_samples or robustness_samples < 1:
         raise ValueError(f"robustness_samples = {robustness_samples!r}: expected an integer >= 1")
+    if scheduler is not None and {"domain", "robustness"} & set(names):
+        from .sweep import DaskExecutor
+
+        DaskExecutor(scheduler).close()  # unreachable: a clear error now, not after the scenarios
     out.mkdir(parents=True, exist_ok=True)
     executor = {"workers": workers, "scheduler": scheduler, "dask": dask}
     sums, figs, timing = {}, {}, {}
-    for n in names:
-        t = time.perf_counter()
-        if n == "domain":
-            if progress:
-                print(f"sweep domain: {len(S[n].runs)} ramp runs and a {len(grid_phi)} x {len(grid_dalpha)} grid "
-                      f"per run ...", flush=True)
-            sums[n] = domain_sweep(plant_fmu, controller_fmu, out / n, t_scale=t_scale, grid_phi=grid_phi,
-                                   grid_dalpha=grid_dalpha, progress=progress, **executor)
-        elif n == "robustness":
-            spec = robustness_spec(samples=robustness_samples, t_end=max(ROBUSTNESS_T_END * t_scale, 0.05))
-            if progress:
-                print(f"sweep robustness: {robustness_samples} samples per law and variant ...", flush=True)
-            sums[n] = sweep(spec, plant_fmu, controller_fmu, out / n, progress=progress, restart=True, **executor)
-        else:
-            if progress:
-                print(f"scenario {n}: {len(S[n].runs)} runs ...", flush=True)
-            sums[n] = run_scenario(S[n], plant_fmu, controller_fmu, out, progress=progress)
-        timing[n] = time.perf_counter() - t
-        if n == "obstacle":
-            figs[n] = fig_obstacle(sums[n], out)
-        elif n in ("ramp", "disturbance"):
-            figs[n] = fig_tracking(sums[n], S[n], out, n)
-        elif n == "domain":
-            figs[n] = fig_tracking(sums[n], S[n], out, "domain_tracking") + fig_basin(sums[n], out)
-        elif n == "robustness":
-            figs[n] = [Path(sums[n]["files"]["plot"])]
-    lines = _markdown(S, sums, figs, timing, t_scale, out)
     path = out / "report.md"
-    path.write_text("\n".join(lines) + "\n")
-    clean = {n: {k: v for k, v in s.items() if k != "_results"} for n, s in sums.items()}
-    (out / "summary.json").write_text(json.dumps(clean, indent=2, default=str))
+    for k, n in enumerate(names):
+        t = time.perf_counter()
+        try:
+            _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_scale, grid_phi, grid_dalpha,
+                         robustness_samples, executor)
+        except BaseException as e:  # keep what the earlier sections measured, then let the error go on
+            why = "interrupted" if isinstance(e, KeyboardInterrupt) else f"{type(e).__name__}: {e}"
+            _write(path, S, sums, figs, timing, t_scale, out, incomplete=(n, why, names[k + 1:]))
+            raise
+        timing[n] = time.perf_counter() - t
+        if k + 1 < len(names):  # a report of the sections so far, replaced as each one ends
+            _write(path, S, sums, figs, timing, t_scale, out, incomplete=(None, None, names[k + 1:]))
+    _write(path, S, sums, figs, timing, t_scale, out)
     return path
+
+
+def _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_scale, grid_phi, grid_dalpha,
+                 robustness_samples, executor):
+    from .scenarios import run_scenario
+    from .sweep import domain_sweep, robustness_spec, sweep
+
+    if n == "domain":
+        if progress:
+            print(f"sweep domain: {len(S[n].runs)} ramp runs and a {len(grid_phi)} x {len(grid_dalpha)} grid "
+                  f"per run ...", flush=True)
+        sums[n] = domain_sweep(plant_fmu, controller_fmu, out / n, t_scale=t_scale, grid_phi=grid_phi,
+                               grid_dalpha=grid_dalpha, progress=progress, **executor)
+        figs[n] = fig_tracking(sums[n], S[n], out, "domain_tracking") + fig_basin(sums[n], out)
+    elif n == "robustness":
+        spec = robustness_spec(samples=robustness_samples, t_end=max(ROBUSTNESS_T_END * t_scale, 0.05))
+        if progress:
+            print(f"sweep robustness: {robustness_samples} samples per law and variant ...", flush=True)
+        sums[n] = sweep(spec, plant_fmu, controller_fmu, out / n, progress=progress, restart=True, **executor)
+        figs[n] = [Path(sums[n]["files"]["plot"])]
+    else:
+        if progress:
+            print(f"scenario {n}: {len(S[n].runs)} runs ...", flush=True)
+        sums[n] = run_scenario(S[n], plant_fmu, controller_fmu, out, progress=progress)
+        figs[n] = fig_obstacle(sums[n], out) if n == "obstacle" else fig_tracking(sums[n], S[n], out, n)
+
+
+def _write(path, S, sums, figs, timing, t_scale, out, incomplete=None):
+    """Write report.md and summary.json for the sections in ``sums`` (all of them finished)."""
+    done = {n: s for n, s in sums.items() if n in timing}
+    lines = _markdown(S, done, figs, timing, t_scale, out)
+    if incomplete is not None:
+        failed, why, rest = incomplete
+        note = ["**Incomplete report.** "
+                + (f"Section `{failed}` did not finish ({why}). " if failed else "")
+                + ("Not run yet: " + ", ".join(f"`{r}`" for r in rest) + ". " if rest else "")
+                + "The sections below are complete; a sweep that was cut short resumes when the report is run "
+                  "again.", ""]
+        lines[2:2] = note
+    path.write_text("\n".join(lines) + "\n")
+    clean = {n: {k: v for k, v in s.items() if k != "_results"} for n, s in done.items()}
+    (out / "summary.json").write_text(json.dumps(clean, indent=2, default=str))
 
 
 def _markdown(S, sums, figs, timing, t_scale, out=None):

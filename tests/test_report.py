@@ -62,3 +62,22 @@ def test_report_refuses_unknown_sections_and_bad_grids_before_running(plant_fmu,
     with pytest.raises(ValueError, match="robustness_samples = 0"):
         make_report(plant_fmu, controller_fmu, tmp_path, robustness_samples=0)
     assert not list(tmp_path.iterdir())  # refused before anything was written
+
+
+def test_a_section_that_fails_leaves_the_report_of_the_sections_before_it(plant_fmu, controller_fmu, tmp_path,
+                                                                         monkeypatch):
+    from inpipe import sweep
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the cluster went away")
+
+    monkeypatch.setattr(sweep, "domain_sweep", broken)
+    with pytest.raises(RuntimeError, match="the cluster went away"):
+        make_report(plant_fmu, controller_fmu, tmp_path, t_scale=0.02, progress=False,
+                    names=["disturbance", "domain", "robustness"])
+    text = (tmp_path / "report.md").read_text()
+    assert "**Incomplete report.** Section `domain` did not finish (RuntimeError: the cluster went away)" in text
+    assert "Not run yet: `robustness`" in text
+    # the disturbance section, finished before, is all there: its claim, its table and its figure
+    assert "LQR rejects a sin(t) disturbance" in text and "](disturbance.png)" in text
+    assert list(json.loads((tmp_path / "summary.json").read_text())) == ["disturbance"]

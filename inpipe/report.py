@@ -402,12 +402,22 @@ def _markdown(S, sums, figs, timing, t_scale, out=None):
             pp = next((v for v in g.values() if v["law"] == "pole_placement" and v["variant"] == var), None)
             if lq is None or pp is None or lq["success_rate"] is None or pp["success_rate"] is None:
                 continue
+            def rate(v):
+                ci = v.get("success_ci95")
+                return f"{100 * v['success_rate']:.0f} %" + (
+                    f" [{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]" if ci else "")
+
+            lq_ci, pp_ci = lq.get("success_ci95"), pp.get("success_ci95")
+            if lq_ci and pp_ci and lq_ci[0] > pp_ci[1]:
+                verdict = "holds"
+            elif lq_ci and pp_ci and lq_ci[1] < pp_ci[0]:
+                verdict = "does not hold (pole placement the more robust)"
+            else:
+                verdict = "not shown (the 95 % intervals overlap)"
             claims.append((f"LQR the more robust law (Sec. 5), under Table 1 uncertainty, {suffix} nominal",
                            "robustness superiority of LQR (shown there against a disturbance only)",
-                           f"ramp tracked in {100 * lq['success_rate']:.0f} % (LQR) vs "
-                           f"{100 * pp['success_rate']:.0f} % (pole placement) of {lq['n']} sampled plants",
-                           _verdict(lq["success_rate"] > pp["success_rate"]) +
-                           (" (equal rates)" if lq["success_rate"] == pp["success_rate"] else "")))
+                           f"ramp tracked in {rate(lq)} (LQR) vs {rate(pp)} (pole placement) of {lq['n']} sampled "
+                           "plants [Wilson 95 % interval]", verdict))
     L += ["## Claims", "", "| claim | paper | measured here | verdict |", "|---|---|---|---|"]
     for c in claims:
         L.append("| " + " | ".join(s.replace("|", "\\|") for s in c) + " |")

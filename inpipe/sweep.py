@@ -1253,7 +1253,14 @@ def _summarize_robustness(spec, rows):
     def metric(name):
         return _quantiles([r["metrics"].get(name) for r in completed])
 
-    return {"n": n, "n_success": n_succ, "success_rate": n_succ / n if n else None, "n_simulated": len(ran),
+    ci = None
+    if n:
+        from scipy.stats import binomtest
+
+        r = binomtest(n_succ, n).proportion_ci(0.95, method="wilson")
+        ci = [float(r.low), float(r.high)]
+    return {"n": n, "n_success": n_succ, "success_rate": n_succ / n if n else None, "success_ci95": ci,
+            "n_simulated": len(ran),
             "J_tracking": metric("J_tracking"), "max_abs_phi": metric("max_abs_phi"),
             "max_abs_alpha": metric("max_abs_alpha"), "rms_alpha": metric("rms_alpha"),
             "energy_J": metric("energy_J"),
@@ -1289,14 +1296,16 @@ def summary_table(summary: dict) -> str:
             frac = "-" if s["fraction"] is None else f"{100 * s['fraction']:.0f} %"
             lines.append(f"{label:<34} {s['n_grid']:>5} {s['n_success']:>8} {frac:>8} {s['n_unknown']:>7}  {rs:<34}")
     else:
-        head = (f"{'group':<34} {'runs':>5} {'success':>8} {'J median [p5, p95]':>28} "
+        head = (f"{'group':<34} {'runs':>5} {'success [95 % CI]':>19} {'J median [p5, p95]':>28} "
                 f"{'max|e_alpha| median [p5, p95] rad':>36}")
         lines += [head, "-" * len(head)]
         for label, s in g.items():
             def q(m):
                 return "-" if m is None else f"{_fmt(m['median'])} [{_fmt(m['p5'])}, {_fmt(m['p95'])}]"
             rate = "-" if s["success_rate"] is None else f"{100 * s['success_rate']:.0f} %"
-            lines.append(f"{label:<34} {s['n']:>5} {rate:>8} {q(s['J_tracking']):>28} {q(s['max_abs_alpha']):>36}")
+            if s.get("success_ci95"):
+                rate += f" [{100 * s['success_ci95'][0]:.0f}, {100 * s['success_ci95'][1]:.0f}]"
+            lines.append(f"{label:<34} {s['n']:>5} {rate:>19} {q(s['J_tracking']):>28} {q(s['max_abs_alpha']):>36}")
     st = summary["status"]
     lines.append("runs by status: " + ", ".join(f"{k} {v}" for k, v in st.items()))
     return "\n".join(lines)

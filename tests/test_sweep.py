@@ -125,6 +125,12 @@ def test_robustness_summary_counts_every_run_and_takes_quantiles_of_the_complete
     assert q["n"] == 4 and (q["min"], q["median"], q["max"]) == (1.0, 2.5, 4.0)
     assert q["p5"] == pytest.approx(np.quantile(J, 0.05)) and q["mean"] == 2.5
     assert s["t_lost_s"]["median"] == 0.25
+    # Wilson score interval for 4 of 5, closed form: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)
+    z, n, p = 1.959964, 5, 0.8
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    lo, hi = ((p + z * z / (2 * n)) + np.array([-half, half])) / (1 + z * z / n)
+    assert s["success_ci95"] == pytest.approx([lo, hi], rel=1e-6)  # z to 7 digits
+    assert "80 % [38, 96]" in sw.summary_table(sw.summarize(spec, rows))
 
 
 def test_domain_tasks_cover_the_grid_per_law_and_variant():

@@ -1408,12 +1408,14 @@ def plot_robustness(summary: dict, rows: list, path) -> Path:
         a.set(xlabel=f"{key} [{unit}]", ylabel="runs", title=f"{key} (completed runs)")
         a.grid(alpha=0.3)
     labels = list(g)
-    rates = [0.0 if g[k]["success_rate"] is None else 100 * g[k]["success_rate"] for k in labels]
-    ax[3].barh(range(len(labels)), rates, color="tab:green")
+    rates = np.array([0.0 if g[k]["success_rate"] is None else 100 * g[k]["success_rate"] for k in labels])
+    ci = np.array([[100 * c for c in (g[k].get("success_ci95") or (0.0, 0.0))] for k in labels]).reshape(-1, 2)
+    err = np.clip(np.vstack([rates - ci[:, 0], ci[:, 1] - rates]), 0.0, None)  # Wilson 95 % interval
+    ax[3].barh(range(len(labels)), rates, color="tab:green", xerr=err, capsize=4, error_kw={"lw": 1})
     ax[3].set_yticks(range(len(labels)), labels, fontsize=8)
-    ax[3].set(xlim=(0, 100), xlabel="success rate [%]", title="tracking kept over the horizon")
+    ax[3].set(xlim=(0, 115), xlabel="success rate [%], 95 % interval", title="tracking kept over the horizon")
     for i, v in enumerate(rates):
-        ax[3].text(min(v + 1, 90), i, f"{v:.0f} %", va="center", fontsize=8)
+        ax[3].text(ci[i, 1] + 2, i, f"{v:.0f} %", va="center", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

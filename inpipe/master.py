@@ -97,7 +97,8 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
                plant_start: Optional[dict] = None, controller_start: Optional[dict] = None,
                tolerance: Optional[float] = 1e-8, disturbance: Optional[Callable] = None,
                coupling: str = "gauss-seidel", csv_path=None, progress: bool = False,
-               plant_outputs=PLANT_OUTPUTS, ignore_unknown_start: bool = False) -> CosimResult:
+               plant_outputs=PLANT_OUTPUTS, ignore_unknown_start: bool = False,
+               limits: Optional[dict] = None) -> CosimResult:
     """Run the closed loop from t0 to t_end with a fixed communication step.
 
     Parameters
@@ -122,6 +123,12 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
     ignore_unknown_start : bool
         Skip start values an FMU does not have (a third-party FMU with only the interface
         variables); the skipped names are in ``result.meta["ignored_start_values"]``.
+    limits : dict or None
+        ``{plant output: bound}``: stop the run (``ok = False``, a message naming the output, its
+        value and the bound) at the first communication point where |output| > bound, or the
+        output is NaN. The row at that point is kept. For sweeps, where a run that has left every
+        physical regime (a limit cycle at thousands of rad/s, say) would otherwise only make the
+        plant's integrator crawl.
 
     Returns
     -------
@@ -134,6 +141,7 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
     n_steps = int(round((t_end - t0) / step))
     if n_steps < 1:
         raise ValueError(f"t_end = {t_end!r} s: expected t_end > t0 + step / 2 (t0 = {t0}, step = {step})")
+    checks = _limit_checks(limits, plant_outputs)
     plant = controller = None
     rows = []
     ok, message = True, ""
@@ -181,11 +189,18 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
                     cf.doStep(t, step)
                     u = cf.getReal(c_tq)
                 y = pf.getReal(p_out)
+                for i, bound in checks:
+                    if not abs(y[i]) <= bound:
+                        raise _LimitExceeded(t + step, plant_outputs[i], y[i], bound)
                 if bar is not None and k % 1000 == 999:
                     bar.update(1000)
             t = t0 + n_steps * step
             ex = cf.getReal(c_ex) if c_ex else []
             rows.append([t, *y, *u, 0.0, 0.0, *ex])
+        except _LimitExceeded as e:  # a stop asked for, not an FMU failure: keep the row at the limit
+            ex = cf.getReal(c_ex) if c_ex else []
+            rows.append([e.t, *y, *u, 0.0, 0.0, *ex])
+            ok, message = False, str(e)
         except Exception as e:  # an FMU call failed: keep what was computed
             recs = plant.log.problems() + controller.log.problems()
             msgs = [r.message for r in recs if r.status != "WARNING"] or [r.message for r in recs]
@@ -211,6 +226,27 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
     if csv_path is not None:
         res.write_csv(csv_path)
     return res
+
+
+class _LimitExceeded(Exception):
+    def __init__(self, t, name, value, bound):
+        super().__init__(f"t = {t:.9g} s: {name} = {value:.6g} exceeds the run's limit |{name}| <= {bound:g}; "
+                         "run stopped")
+        self.t = t
+
+
+def _limit_checks(limits, plant_outputs) -> list:
+    """``[(index in plant_outputs, bound)]`` of ``limits``, validated."""
+    out = []
+    for name, bound in (limits or {}).items():
+        if name not in plant_outputs:
+            raise ValueError(f"limits: {name!r} is not a plant output; expected one of {', '.join(plant_outputs)}")
+        b = float(bound)
+        if not b > 0:  # NaN too
+            raise ValueError(f"limits: |{name}| <= {bound!r}: expected a bound > 0 (inf: no limit)")
+        if math.isfinite(b):
+            out.append((plant_outputs.index(name), b))
+    return out
 
 
 def _controller_after_plant(controller_fmu, plant, controller_start, tolerance, t0, ignore_unknown=False):

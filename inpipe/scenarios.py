@@ -65,6 +65,8 @@ class Run:
     #: a failure of this run is a finding (an unstable printed gain, the edge of the domain of
     #: attraction), not an error of the tooling: ``inpipe simulate`` does not exit non-zero for it
     may_fail: bool = False
+    #: ``((plant output, bound), ...)``: stop the run where |output| > bound (``cosimulate(limits=)``)
+    limits: tuple = ()
 
     def plant_start(self) -> dict:
         d = {k: v for k, v in self.params.as_dict().items()}
@@ -188,7 +190,7 @@ def run_one(run: Run, plant_fmu, controller_fmu, csv_path=None, progress=False) 
     return cosimulate(plant_fmu, controller_fmu, run.t_end, run.step, plant_start=run.plant_start(),
                       controller_start=run.controller_start(), tolerance=run.tolerance,
                       disturbance=run.disturbance, csv_path=csv_path, progress=progress,
-                      ignore_unknown_start=THIRD_PARTY["ignore_unknown_start"])
+                      ignore_unknown_start=THIRD_PARTY["ignore_unknown_start"], limits=dict(run.limits))
 
 
 def _slug(s: str) -> str:

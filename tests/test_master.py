@@ -90,3 +90,29 @@ def test_third_party_fmu_without_our_parameters(plant_fmu, constant):
     res = cosimulate(plant_fmu, constant, t_end=0.01, controller_start={"law": "lqr", **HOLD_EQ33},
                      ignore_unknown_start=True)
     assert res.ok and res.meta["ignored_start_values"]["controller"] == ["law"]
+
+
+def test_a_limit_on_an_output_stops_the_run_where_it_is_first_exceeded(plant_fmu, constant, tmp_path):
+    # the steering push of the test above: alpha runs away and reaches alpha_max at t = 0.033 s; before
+    # that |alpha_dot| passes 1 rad/s (0.18 rad/s at 10 ms, 2.9 rad/s at 20 ms)
+    free = cosimulate(plant_fmu, constant, t_end=0.03, step=1e-3, plant_start={"equations": "lagrange"},
+                      controller_start=STEERING_PUSH)
+    k = int(np.argmax(np.abs(free["alpha_dot"]) > 1.0))  # first row past the bound, of the run without it
+    assert free.ok and 0 < k < free.data.shape[0] - 1
+    csv = tmp_path / "limited.csv"
+    res = cosimulate(plant_fmu, constant, t_end=0.03, step=1e-3, plant_start={"equations": "lagrange"},
+                     controller_start=STEERING_PUSH, limits={"alpha_dot": 1.0, "phi": math.inf}, csv_path=csv)
+    assert not res.ok
+    assert res.message.startswith(f"t = {free.time[k]:.9g} s: alpha_dot = ")
+    assert "exceeds the run's limit |alpha_dot| <= 1; run stopped" in res.message
+    # the rows are the free run's up to and including the first one past the bound, and are written
+    assert res.data.shape[0] == k + 1
+    assert np.array_equal(res.data[:k, :7], free.data[:k, :7]) and res["alpha_dot"][-1] == free["alpha_dot"][k]
+    assert read_csv(csv).data.shape[0] == k + 1
+    # inf is no limit; a bad bound or an unknown name is refused before any FMU is loaded
+    assert cosimulate(plant_fmu, constant, t_end=0.05, step=1e-3, controller_start=HOLD_EQ33,
+                      limits={"alpha_dot": math.inf}).ok
+    with pytest.raises(ValueError, match=r"\|alpha_dot\| <= nan: expected a bound > 0"):
+        cosimulate(plant_fmu, constant, t_end=0.05, limits={"alpha_dot": float("nan")})
+    with pytest.raises(ValueError, match="'T_m' is not a plant output"):
+        cosimulate(plant_fmu, constant, t_end=0.05, limits={"T_m": 1.0})

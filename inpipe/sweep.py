@@ -107,6 +107,13 @@ RETRYABLE = ("timeout", "crashed", "error")
 #: the only fields of a row that depend on the machine and the executor (times [s], host:pid)
 MACHINE_FIELDS = ("wall_time_s", "sim_wall_s", "worker")
 ROWS_FILE = "runs.jsonl"
+#: [rad/s] a run stops (status "failed") where |alpha_dot| exceeds this. A sampled loop that is
+#: unstable for the plant drawn can settle into a period-2 limit cycle (T_s alternating sign each
+#: sample, alpha_dot about +-4700 rad/s with Table 1's I_wheel) that the plant integrates at ~3000
+#: substeps per 1 ms step: without a limit such a run takes minutes per simulated second. The largest
+#: |alpha_dot| of any run that recovers is 352 rad/s (LQR with Table 1's I_wheel = 2e-8 removes a
+#: 10 deg alpha offset within the first 1 ms sample), so the limit sits above that and below the cycle.
+ALPHA_DOT_MAX = 1000.0
 SPEC_FILE = "sweep.json"
 
 
@@ -215,6 +222,13 @@ def _positive(what, v):
     return v
 
 
+def _bound(what, v):
+    v = float(v)
+    if not v > 0:  # NaN too
+        raise ValueError(f"{what} = {v!r}: expected a value > 0 (inf: no limit)")
+    return v
+
+
 def _axis(what, values):
     values = [float(v) for v in values]
     if not values or not all(math.isfinite(v) for v in values):
@@ -224,7 +238,8 @@ def _axis(what, values):
 
 def domain_spec(laws=LAWS, variants=tuple(VARIANTS), grid_phi=None, grid_dalpha=None, grid_phi_dot=(0.0,),
                 grid_alpha_dot=(0.0,), t_end=None, ramp_t_end=None, mode="regulate", tol_phi=1e-2, tol_alpha=1e-3,
-                e_alpha_max=None, e_phi_max=None, t_scale=1.0, save_ramp_csv=False) -> dict:
+                e_alpha_max=None, e_phi_max=None, t_scale=1.0, save_ramp_csv=False,
+                alpha_dot_max=ALPHA_DOT_MAX) -> dict:
     """The specification of a domain-of-attraction sweep (defaults: the "domain" scenario).
 
     Parameters
@@ -251,6 +266,8 @@ def domain_spec(laws=LAWS, variants=tuple(VARIANTS), grid_phi=None, grid_dalpha=
         Scales the scenario's default horizons.
     save_ramp_csv : bool
         Write the ramp runs' trajectories (``ramp/<label>.csv`` in the output directory).
+    alpha_dot_max : float
+        Stop a run where |alpha_dot| exceeds it [rad/s] (:data:`ALPHA_DOT_MAX`; inf: never).
     """
     from .scenarios import scenarios
 
@@ -285,12 +302,13 @@ def domain_spec(laws=LAWS, variants=tuple(VARIANTS), grid_phi=None, grid_dalpha=
         "tol_alpha": _positive("tol_alpha", tol_alpha),
         "e_alpha_max": _positive("e_alpha_max", o["e_alpha_max"] if e_alpha_max is None else e_alpha_max),
         "e_phi_max": _positive("e_phi_max", o["e_phi_max"] if e_phi_max is None else e_phi_max),
+        "alpha_dot_max": _bound("alpha_dot_max", alpha_dot_max),
         "save_ramp_csv": bool(save_ramp_csv),
     }
 
 
 def robustness_spec(laws=LAWS, variants=tuple(VARIANTS), samples=20, seed=0, t_end=10.0, spreads=None,
-                    equations="lagrange", e_alpha_max=0.05, e_phi_max=0.5) -> dict:
+                    equations="lagrange", e_alpha_max=0.05, e_phi_max=0.5, alpha_dot_max=ALPHA_DOT_MAX) -> dict:
     """The specification of a Monte Carlo robustness sweep.
 
     Parameters
@@ -309,6 +327,8 @@ def robustness_spec(laws=LAWS, variants=tuple(VARIANTS), samples=20, seed=0, t_e
         Plant and design model (nonlinear; Eq. 33 does not depend on Table 1 the same way).
     e_alpha_max, e_phi_max : float
         Loss-of-tracking thresholds [rad] (those of the "domain" scenario).
+    alpha_dot_max : float
+        Stop a run where |alpha_dot| exceeds it [rad/s] (:data:`ALPHA_DOT_MAX`; inf: never).
     """
     if equations not in ("lagrange", "paper"):
         raise ValueError(f"equations = {equations!r}: expected 'lagrange' or 'paper'")
@@ -329,6 +349,7 @@ def robustness_spec(laws=LAWS, variants=tuple(VARIANTS), samples=20, seed=0, t_e
         "uncertainty": [{"name": u.name, "kind": u.kind, "spread": u.spread} for u in unc],
         "e_alpha_max": _positive("e_alpha_max", e_alpha_max),
         "e_phi_max": _positive("e_phi_max", e_phi_max),
+        "alpha_dot_max": _bound("alpha_dot_max", alpha_dot_max),
     }
 
 
@@ -347,7 +368,8 @@ def make_tasks(spec: dict) -> list:
 
 def _base(spec, law, variant):
     return {"kind": spec["kind"], "law": law, "variant": variant, "group": group_label(law, variant),
-            "equations": spec["equations"], "e_alpha_max": spec["e_alpha_max"], "e_phi_max": spec["e_phi_max"]}
+            "equations": spec["equations"], "e_alpha_max": spec["e_alpha_max"], "e_phi_max": spec["e_phi_max"],
+            "limits": {"alpha_dot": spec.get("alpha_dot_max", math.inf)}}
 
 
 def _domain_tasks(spec):
@@ -414,7 +436,7 @@ def task_run(task: dict):
                       alpha_ref_0=cfg.alpha_op)
     plant = nominal.with_values(**task["plant"]) if task.get("plant") else nominal
     return Run(task["group"], cfg, float(task["t_end"]), equations=eq, params=plant,
-               x0=tuple(float(v) for v in task["x0"]))
+               x0=tuple(float(v) for v in task["x0"]), limits=tuple((task.get("limits") or {}).items()))
 
 
 # ------------------------------------------------------------------ one run (in the child process)
@@ -1595,12 +1617,13 @@ def _cmd_sweep(args) -> int:
                 grid_phi=None if args.phi is None else _values(args.phi),
                 grid_dalpha=None if args.dalpha is None else _values(args.dalpha, math.pi / 180),
                 grid_phi_dot=_values(args.phi_dot), grid_alpha_dot=_values(args.alpha_dot),
-                t_end=args.t_end, ramp_t_end=args.ramp_t_end, mode=args.mode, save_ramp_csv=args.save_ramp_csv)
+                t_end=args.t_end, ramp_t_end=args.ramp_t_end, mode=args.mode, save_ramp_csv=args.save_ramp_csv,
+                alpha_dot_max=args.alpha_dot_max)
         else:
             spreads = {k: float(v) for k, v in (_kv(s) for s in args.spread)}
             spec = robustness_spec(laws=args.laws, variants=args.variants, samples=args.samples, seed=args.seed,
                                    t_end=10.0 if args.t_end is None else args.t_end, spreads=spreads,
-                                   equations=args.equations)
+                                   equations=args.equations, alpha_dot_max=args.alpha_dot_max)
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers {args.workers}: expected an integer >= 1")
         _positive("--timeout", args.timeout)
@@ -1642,6 +1665,9 @@ def register(sub) -> None:
                    help="Table 1 as printed, and with I_wheel = 1e-4 kg m^2 [default: both]")
     p.add_argument("--t-end", type=float, default=None,
                    help="horizon of a run [s] [default: domain 5 (the scenario's grid), robustness 10]")
+    p.add_argument("--alpha-dot-max", type=float, default=ALPHA_DOT_MAX,
+                   help=f"stop a run (failed) where |alpha_dot| exceeds this [rad/s]; inf: never "
+                        f"[default: {ALPHA_DOT_MAX:g}]")
     g = p.add_argument_group("executors")
     g.add_argument("--workers", type=int, default=None,
                    help="local workers (1: serial) or LocalCluster size [default: serial below "

@@ -73,6 +73,25 @@ def test_bad_specifications_are_refused_naming_the_value():
         sw.robustness_spec(t_end=0.0)
     with pytest.raises(ValueError, match="samples = 2.5"):
         sw.robustness_spec(samples=2.5)
+    with pytest.raises(ValueError, match=r"alpha_dot_max = nan: expected a value > 0 \(inf: no limit\)"):
+        sw.domain_spec(alpha_dot_max=float("nan"))
+    with pytest.raises(ValueError, match="alpha_dot_max = 0.0"):
+        sw.robustness_spec(alpha_dot_max=0)
+
+
+def test_a_run_past_the_steering_rate_limit_stops_as_failed(plant_fmu, controller_fmu, tmp_path):
+    # the limit that stops limit cycles (ALPHA_DOT_MAX) reaches each run; made tiny here, so that the
+    # ramp's first transient passes it, while inf lets the same run complete
+    spec = sw.robustness_spec(samples=1, t_end=0.2, alpha_dot_max=1e-6, **TINY)
+    (task,) = sw.make_tasks(spec)
+    assert task["limits"] == {"alpha_dot": 1e-6} and sw.task_run(task).limits == (("alpha_dot", 1e-6),)
+    row = sw.evaluate(task, plant_fmu, controller_fmu)
+    assert row["status"] == "failed" and row["success"] is False
+    assert "exceeds the run's limit |alpha_dot| <= 1e-06; run stopped" in row["error"]
+    assert row["loss"]["lost"] is True and row["loss"]["t_lost_s"] < 0.2
+    free = sw.evaluate(sw.make_tasks(dict(spec, alpha_dot_max=math.inf))[0], plant_fmu, controller_fmu)
+    assert free["status"] == "ok" and free["success"] is True
+    assert sw.robustness_spec()["alpha_dot_max"] == sw.ALPHA_DOT_MAX == 1000.0
 
 
 def test_sweep_command_refuses_bad_values_before_building_anything(tmp_path, capsys):

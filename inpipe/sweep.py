@@ -23,6 +23,9 @@
     law and variant. Sample i draws its factors from ``numpy.random.default_rng([seed, i])``: it
     depends only on (seed, i), so a sample is the same whichever run, law, worker or order.
 
+Both kinds stop a run (status "failed", with the value) where |alpha_dot| exceeds ``alpha_dot_max``
+(:data:`ALPHA_DOT_MAX`, 1000 rad/s): past it the loop is in a limit cycle, not recovering.
+
 Execution: one code path, three executors
 -----------------------------------------
 The sweep loop (:func:`execute`) keeps at most W runs in flight, records each one as it completes

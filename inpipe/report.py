@@ -402,6 +402,7 @@ def _markdown(S, sums, figs, timing, t_scale, out=None):
             pp = next((v for v in g.values() if v["law"] == "pole_placement" and v["variant"] == var), None)
             if lq is None or pp is None or lq["success_rate"] is None or pp["success_rate"] is None:
                 continue
+
             def rate(v):
                 ci = v.get("success_ci95")
                 return f"{100 * v['success_rate']:.0f} %" + (
@@ -422,6 +423,7 @@ def _markdown(S, sums, figs, timing, t_scale, out=None):
     for c in claims:
         L.append("| " + " | ".join(s.replace("|", "\\|") for s in c) + " |")
     L.append("")
+
     def link(f):
         return Path(os.path.relpath(f, out)).as_posix() if out is not None else Path(f).name
 
@@ -478,7 +480,9 @@ def _sweep_line(summary, where):
     else:
         how = (f"{now} run now on {ex.get('name', '?')} in {ex.get('wall_time_s', 0.0):.1f} s, {n - now} resumed "
                f"from `{where}/runs.jsonl`")
-    return f"- sweep (`inpipe sweep {spec['kind']}`): {n} runs ({st}; {horizon}); {how}"
+    limit = spec.get("alpha_dot_max", math.inf)
+    stop = f"; a run stops where |alpha_dot| > {limit:g} rad/s" if math.isfinite(limit) else ""
+    return f"- sweep (`inpipe sweep {spec['kind']}`): {n} runs ({st}; {horizon}{stop}); {how}"
 
 
 def _robustness_markdown(s, wall, figs, link):
@@ -489,7 +493,9 @@ def _robustness_markdown(s, wall, figs, link):
          "Each law is designed on the nominal Table 1 values (as printed, or with I_wheel = 1e-4 kg m^2) with the "
          "discrete design at 1 ms on the 'lagrange' equations; each sampled plant gets values drawn per parameter "
          "(spreads below, assumed: the paper states none) and tracks the ramp of Eq. 41-42. Success: the run "
-         "completes and tracking is never lost (|e_alpha| <= 0.05 rad, |e_phi| <= 0.5 rad). Sample i depends only "
+         "completes (the plant does not stop at alpha_max, the run is not stopped at the alpha_dot limit) and "
+         f"tracking is never lost (|e_alpha| <= {spec['e_alpha_max']:g} rad, |e_phi| <= {spec['e_phi_max']:g} "
+         "rad). Sample i depends only "
          f"on (seed {spec['seed']}, i): every law sees the same plants.", "",
          "Spreads: " + "; ".join(f"{u['name']} {u['kind']} {u['spread']:g}" for u in spec["uncertainty"]) + ".", "",
          f"Wall time of the sweep: {wall:.1f} s.", "", "```", summary_table(s), "```", "",

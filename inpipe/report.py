@@ -225,6 +225,8 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
     grid_phi, grid_dalpha = domain_axes(domain_grid)
     if int(robustness_samples) != robustness_samples or robustness_samples < 1:
         raise ValueError(f"robustness_samples = {robustness_samples!r}: expected an integer >= 1")
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise ValueError(f"workers = {workers!r}: expected an integer >= 1")
     if scheduler is not None and {"domain", "robustness"} & set(names):
         from .sweep import DaskExecutor
 

@@ -61,6 +61,8 @@ def test_report_refuses_unknown_sections_and_bad_grids_before_running(plant_fmu,
         make_report(plant_fmu, controller_fmu, tmp_path, domain_grid=(0, 9))
     with pytest.raises(ValueError, match="robustness_samples = 0"):
         make_report(plant_fmu, controller_fmu, tmp_path, robustness_samples=0)
+    with pytest.raises(ValueError, match="workers = 0: expected an integer >= 1"):
+        make_report(plant_fmu, controller_fmu, tmp_path, workers=0)
     assert not list(tmp_path.iterdir())  # refused before anything was written
 
 

@@ -108,10 +108,12 @@ def _grid(text):
 
 
 def _cmd_report(args) -> int:
-    from .report import make_report
+    from .report import check_options, make_report
 
-    if args.samples < 1:
-        print(f"inpipe report: --samples {args.samples}: expected an integer >= 1", file=sys.stderr)
+    try:  # before the FMUs are built
+        check_options(args.only, args.domain_grid, args.samples, args.workers, args.t_scale)
+    except ValueError as e:
+        print(f"inpipe report: {e}", file=sys.stderr)
         return 2
     plant, controller = _fmus(args)
     try:

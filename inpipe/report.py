@@ -137,24 +137,11 @@ def fig_tracking(summary, scn, out: Path, name: str, runs=None) -> list:
 
 
 def fig_basin(summary, out: Path) -> list:
-    """The basin over the grid of initial states, one panel per run (the sweep's domain plot).
-
-    Takes the "domain" summary of either :func:`inpipe.sweep.domain_sweep` (which carries its sweep
-    summary) or :func:`inpipe.scenarios.run_scenario`.
-    """
+    """The basin over the grid of initial states, one panel per run: the plot of the domain sweep
+    whose summary :func:`inpipe.sweep.domain_sweep` returns with the "domain" results."""
     from .sweep import plot_domain
 
-    if "sweep" in summary:
-        sweep_summary = summary["sweep"]
-    else:  # the serial scenario: the same panels from its basin and loss-of-tracking entries
-        groups = {}
-        for label, b in summary["basin"].items():
-            n = int(np.size(b["success"]))
-            groups[label] = {"grid_phi_rad": b["grid_phi_rad"], "grid_dalpha_rad": b["grid_dalpha_rad"],
-                             "success": b["success"], "fraction": b["fraction"], "n_grid": n, "n_unknown": 0,
-                             "ramp": summary.get("loss_of_tracking", {}).get(label)}
-        sweep_summary = {"groups": groups}
-    return [plot_domain(sweep_summary, out / "domain_basin.png")]
+    return [plot_domain(summary["sweep"], out / "domain_basin.png")]
 
 
 # ------------------------------------------------------------------- report
@@ -179,6 +166,27 @@ def domain_axes(grid=DOMAIN_GRID) -> tuple:
         raise ValueError(f"domain grid = {tuple(grid)}: expected two integers >= 1 (phi_0 and alpha_0 points)")
     return (list(np.linspace(*DOMAIN_PHI_RANGE, n_phi)),
             list(np.radians(np.linspace(*DOMAIN_DALPHA_RANGE, n_alpha))))
+
+
+def check_options(names=None, domain_grid=DOMAIN_GRID, robustness_samples=ROBUSTNESS_SAMPLES, workers=None,
+                  t_scale: float = 1.0):
+    """Validate the options of :func:`make_report` (a ValueError names the bad one).
+
+    Returns
+    -------
+    tuple
+        The section names, the basin grid's axes (:func:`domain_axes`) and the robustness sweep's
+        specification.
+    """
+    from .sweep import check_workers, robustness_spec
+
+    names = list(SECTIONS) if names is None else list(names)
+    unknown = [n for n in names if n not in SECTIONS]
+    if unknown:
+        raise ValueError(f"report sections {unknown}: expected some of {', '.join(SECTIONS)}")
+    check_workers(workers)
+    spec = robustness_spec(samples=robustness_samples, t_end=max(ROBUSTNESS_T_END * t_scale, 0.05))
+    return names, domain_axes(domain_grid), spec
 
 
 def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=None, progress=True, *,
@@ -218,15 +226,8 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
 
     out = Path(out_dir)
     S = scenarios(t_scale)
-    names = list(SECTIONS) if names is None else list(names)
-    unknown = [n for n in names if n not in SECTIONS]
-    if unknown:
-        raise ValueError(f"report sections {unknown}: expected some of {', '.join(SECTIONS)}")
-    grid_phi, grid_dalpha = domain_axes(domain_grid)
-    if int(robustness_samples) != robustness_samples or robustness_samples < 1:
-        raise ValueError(f"robustness_samples = {robustness_samples!r}: expected an integer >= 1")
-    if workers is not None and (int(workers) != workers or workers < 1):
-        raise ValueError(f"workers = {workers!r}: expected an integer >= 1")
+    names, (grid_phi, grid_dalpha), robustness = check_options(names, domain_grid, robustness_samples, workers,
+                                                               t_scale)
     if scheduler is not None and {"domain", "robustness"} & set(names):
         from .sweep import DaskExecutor
 
@@ -239,7 +240,7 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
         t = time.perf_counter()
         try:
             _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_scale, grid_phi, grid_dalpha,
-                         robustness_samples, executor)
+                         robustness, executor)
         except BaseException as e:  # keep what the earlier sections measured, then let the error go on
             why = "interrupted" if isinstance(e, KeyboardInterrupt) else f"{type(e).__name__}: {e}"
             _write(path, S, sums, figs, timing, t_scale, out, incomplete=(n, why, names[k + 1:]))
@@ -252,9 +253,9 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
 
 
 def _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_scale, grid_phi, grid_dalpha,
-                 robustness_samples, executor):
+                 robustness, executor):
     from .scenarios import run_scenario
-    from .sweep import domain_sweep, robustness_spec, sweep
+    from .sweep import domain_sweep, sweep
 
     if n == "domain":
         if progress:
@@ -264,10 +265,9 @@ def _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_s
                                grid_dalpha=grid_dalpha, progress=progress, **executor)
         figs[n] = fig_tracking(sums[n], S[n], out, "domain_tracking") + fig_basin(sums[n], out)
     elif n == "robustness":
-        spec = robustness_spec(samples=robustness_samples, t_end=max(ROBUSTNESS_T_END * t_scale, 0.05))
         if progress:
-            print(f"sweep robustness: {robustness_samples} samples per law and variant ...", flush=True)
-        sums[n] = sweep(spec, plant_fmu, controller_fmu, out / n, progress=progress, restart=True, **executor)
+            print(f"sweep robustness: {robustness['samples']} samples per law and variant ...", flush=True)
+        sums[n] = sweep(robustness, plant_fmu, controller_fmu, out / n, progress=progress, restart=True, **executor)
         figs[n] = [Path(sums[n]["files"]["plot"])]
     else:
         if progress:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Optional
 
@@ -160,7 +160,8 @@ def scenarios(t_scale: float = 1.0) -> dict:
             "were designed (alpha_op = 5 deg), until tracking is lost (|e_alpha| > 0.05 rad or |e_phi| > 0.5 rad, "
             "or the plant reports alpha at 89 deg). The distance z travelled and the time until then are the "
             "paper's 'domain of attraction' of about 3 m (LQR) and 7 m (pole placement), 90 s and 161 s. "
-            "A grid of initial offsets (phi_0, alpha_0) regulated to the operating point gives the basin.",
+            "A grid of initial offsets (phi_0, alpha_0) regulated to the operating point gives the basin "
+            "(`inpipe sweep domain`, which the report runs).",
             "Plant and design on the 'lagrange' equations (nonlinear), discrete design at the 1 ms sample "
             "period: a domain of attraction needs a nonlinear plant, and Eq. 17 as printed with Table 1 is not "
             "the model Eq. 33 linearizes (docs/paper-discrepancies.md). Once with Table 1 as printed and once "
@@ -322,33 +323,15 @@ def loss_of_tracking(run: Run, r: CosimResult, e_alpha_max: float, e_phi_max: fl
             "z_end_m": float(r["z"][-1]), "reason": "tracked to the end"}
 
 
-def basin_grid(run: Run, plant_fmu, controller_fmu, grid_phi, grid_alpha, t_end, progress=False):
-    """Regulation to the operating point from a grid of initial (phi_0, alpha_0): success map.
-
-    Success: the run completes and |phi - 0| < 1e-2 rad, |alpha - alpha_op| < 1e-3 rad at the end.
-    """
-    cfg = replace(run.controller, phi_slope=0.0, alpha_slope=0.0, ramp_rates="zero", phi_ref_0=0.0,
-                  alpha_ref_0=run.controller.alpha_op)
-    ok = np.zeros((len(grid_alpha), len(grid_phi)), dtype=bool)
-    for i, a0 in enumerate(grid_alpha):
-        for j, p0 in enumerate(grid_phi):
-            r = run_one(replace(run, controller=cfg, t_end=t_end, x0=(float(p0), 0.0, float(ALPHA_OP + a0), 0.0)),
-                        plant_fmu, controller_fmu)
-            ok[i, j] = bool(r.ok and abs(r["phi"][-1]) < 1e-2 and abs(r["alpha"][-1] - cfg.alpha_op) < 1e-3)
-    return ok
-
-
 def _analysis_domain(scn, results, plant_fmu, controller_fmu, progress):
+    """Loss of tracking of each ramp run; the basin over a grid of initial states is the sweep's
+    (:func:`inpipe.sweep.domain_sweep`, which the report runs)."""
     o = scn.options
-    out = {"loss_of_tracking": {}, "basin": {}, "metrics": {}}
+    out = {"loss_of_tracking": {}, "metrics": {}}
     for run in scn.runs:
         r = results[run.label]
         out["loss_of_tracking"][run.label] = loss_of_tracking(run, r, o["e_alpha_max"], o["e_phi_max"])
         out["metrics"][run.label] = run_metrics(run, r)
-        grid = basin_grid(run, plant_fmu, controller_fmu, o["grid_phi"], o["grid_alpha"], o["grid_t_end"],
-                          progress)
-        out["basin"][run.label] = {"grid_phi_rad": list(o["grid_phi"]), "grid_dalpha_rad": list(o["grid_alpha"]),
-                                   "success": grid.tolist(), "fraction": float(grid.mean())}
     return out
 
 

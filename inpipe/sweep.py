@@ -6,10 +6,10 @@
     scenario of :mod:`inpipe.scenarios`):
 
     * a grid of initial states x0 = (phi_0, phi_dot_0, alpha_op + dalpha_0, alpha_dot_0), each run
-      regulated to the operating point (``mode="regulate"``, reference held at (0, 0, alpha_op, 0),
-      as :func:`inpipe.scenarios.basin_grid`) or tracking the ramp of Eq. 41-42 from the offset
-      (``mode="track"``). Success: the run completes and at the end |phi - phi_ref| < ``tol_phi``,
-      |alpha - alpha_ref| < ``tol_alpha`` (1e-2 rad and 1e-3 rad, as ``basin_grid``);
+      regulated to the operating point (``mode="regulate"``, reference held at (0, 0, alpha_op, 0))
+      or tracking the ramp of Eq. 41-42 from the offset (``mode="track"``). Success: the run
+      completes and at the end |phi - phi_ref| < ``tol_phi``, |alpha - alpha_ref| < ``tol_alpha``
+      (default 1e-2 rad and 1e-3 rad);
     * one long ramp run per law and variant from the operating point, measuring the time and the
       distance z until tracking is lost (|e_alpha| > 0.05 rad or |e_phi| > 0.5 rad, or the plant
       stops at alpha = 89 deg): the measure of the paper's "about 3 meters for LQR and about
@@ -434,7 +434,7 @@ def task_run(task: dict):
     nominal = VARIANTS[task["variant"]]
     eq = task["equations"]
     cfg = ControllerConfig(law=task["law"], equations=eq, design="discrete", params=nominal)
-    if task["mode"] == "regulate":  # reference held at the operating point, as scenarios.basin_grid
+    if task["mode"] == "regulate":  # reference held at the operating point
         cfg = replace(cfg, phi_slope=0.0, alpha_slope=0.0, ramp_rates="zero", phi_ref_0=0.0,
                       alpha_ref_0=cfg.alpha_op)
     plant = nominal.with_values(**task["plant"]) if task.get("plant") else nominal
@@ -1029,13 +1029,19 @@ def default_workers() -> int:
 TINY = 4
 
 
+def check_workers(workers: Optional[int]) -> Optional[int]:
+    """``workers`` if it is None or an integer >= 1; else ValueError naming it."""
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise ValueError(f"workers = {workers!r}: expected an integer >= 1")
+    return workers
+
+
 def make_executor(n_todo: int, workers: Optional[int] = None, scheduler: Optional[str] = None, dask: bool = False):
     """The executor for a sweep: Dask if asked for, else local with ``workers`` (serial for 1).
 
     Default (nothing given): serial for fewer than :data:`TINY` runs, else local on all cores.
     """
-    if workers is not None and (int(workers) != workers or workers < 1):
-        raise ValueError(f"workers = {workers!r}: expected an integer >= 1")
+    check_workers(workers)
     if scheduler is not None or dask:
         return DaskExecutor(scheduler, workers)
     if workers is None:
@@ -1627,9 +1633,8 @@ def _cmd_sweep(args) -> int:
             spec = robustness_spec(laws=args.laws, variants=args.variants, samples=args.samples, seed=args.seed,
                                    t_end=10.0 if args.t_end is None else args.t_end, spreads=spreads,
                                    equations=args.equations, alpha_dot_max=args.alpha_dot_max)
-        if args.workers is not None and args.workers < 1:
-            raise ValueError(f"--workers {args.workers}: expected an integer >= 1")
-        _positive("--timeout", args.timeout)
+        check_workers(args.workers)
+        _positive("timeout", args.timeout)
     except (ValueError, argparse.ArgumentTypeError) as e:
         print(f"inpipe sweep {args.kind}: {e}", file=sys.stderr)
         return 2

@@ -1,6 +1,10 @@
-"""Independent reference solutions for the tests: scipy's DOP853 at tight tolerance."""
+"""Independent reference solutions for the tests: scipy's DOP853 at tight tolerance, the exact
+zero-order hold and the ramp reference of Eq. 41-42."""
 import numpy as np
+import scipy.linalg as sla
 from scipy.integrate import solve_ivp
+
+from inpipe_model import ALPHA_OP
 
 
 def held_input_reference(model, y0, torques, h, rtol=1e-13, atol=1e-16):
@@ -23,3 +27,19 @@ def span_error(got, ref):
     ref = np.asarray(ref)
     span = np.ptp(ref, axis=0)
     return np.abs(got - ref).max(axis=0) / np.where(span > 0, span, 1.0)
+
+
+def zoh(A, B, h):
+    """Exact zero-order hold: expm([[A, B], [0, 0]] h) = [[Ad, Bd], [0, I]]."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = sla.expm(M * h)
+    return E[:n, :n], E[:n, n:]
+
+
+def ramp(t):
+    """Eq. 41-42 with the controller's defaults: phi_ref = 0.05 t, alpha_ref = alpha_op + 0.005 t,
+    rate references = the slopes."""
+    return np.array([0.05 * t, 0.05, ALPHA_OP + 0.005 * t, 0.005])

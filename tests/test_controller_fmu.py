@@ -14,7 +14,7 @@ from ctypes import byref
 import control
 import numpy as np
 import pytest
-import scipy.linalg as sla
+from _refsolve import ramp, zoh
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
@@ -122,20 +122,6 @@ def run_loop(plant_path, ctrl_path, plant_start, ctrl_start, n_steps, h=TS):
             if inst is not None:
                 inst.free()
     return np.array(rows)
-
-
-def zoh(A, B, h):
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = sla.expm(M * h)
-    return E[:n, :n], E[:n, n:]
-
-
-def ramp(t):
-    """Eq. 41-42 with the controller's defaults (alpha offset alpha_op, rate references = slopes)."""
-    return np.array([0.05 * t, 0.05, ALPHA_OP + 0.005 * t, 0.005])
 
 
 def lqr_eq33():

@@ -14,7 +14,7 @@ import re
 import control
 import numpy as np
 import pytest
-import scipy.linalg as sla
+from _refsolve import ramp, zoh
 
 import inpipe_control as ic
 from InPipeController import InPipeController
@@ -55,21 +55,6 @@ def u_of(s):
 
 def errors(s):
     return [m.msg for m in s.log_queue if m.status.name == "error"]
-
-
-def ramp(t):
-    """Eq. 41-42 with the defaults: phi_ref = 0.05 t, alpha_ref = alpha_op + 0.005 t, rates = slopes."""
-    return np.array([0.05 * t, 0.05, ALPHA_OP + 0.005 * t, 0.005])
-
-
-def zoh(A, B, h):
-    """Exact zero-order hold: expm([[A, B], [0, 0]] h) = [[Ad, Bd], [0, I]]."""
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = sla.expm(M * h)
-    return E[:n, :n], E[:n, n:]
 
 
 # ------------------------------------------------------------ initialization

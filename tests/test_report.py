@@ -59,7 +59,7 @@ def test_report_refuses_unknown_sections_and_bad_grids_before_running(plant_fmu,
         make_report(plant_fmu, controller_fmu, tmp_path, names=["basin"])
     with pytest.raises(ValueError, match=r"\(0, 9\).*>= 1"):
         make_report(plant_fmu, controller_fmu, tmp_path, domain_grid=(0, 9))
-    with pytest.raises(ValueError, match="robustness_samples = 0"):
+    with pytest.raises(ValueError, match="samples = 0: expected an integer >= 1"):
         make_report(plant_fmu, controller_fmu, tmp_path, robustness_samples=0)
     with pytest.raises(ValueError, match="workers = 0: expected an integer >= 1"):
         make_report(plant_fmu, controller_fmu, tmp_path, workers=0)
@@ -83,3 +83,17 @@ def test_a_section_that_fails_leaves_the_report_of_the_sections_before_it(plant_
     # the disturbance section, finished before, is all there: its claim, its table and its figure
     assert "LQR rejects a sin(t) disturbance" in text and "](disturbance.png)" in text
     assert list(json.loads((tmp_path / "summary.json").read_text())) == ["disturbance"]
+
+
+def test_report_command_refuses_bad_options_before_building(tmp_path, capsys):
+    from inpipe.cli import main
+
+    build, out = tmp_path / "build", tmp_path / "out"
+    common = ["--build", str(build), "--out", str(out)]
+    for argv, what in ((["--samples", "0"], "samples = 0"), (["--workers", "0"], "workers = 0")):
+        assert main(["report", *argv, *common]) == 2
+        assert what in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse refuses the grid itself
+        main(["report", "--domain-grid", "0x9", *common])
+    assert "'0x9': expected N_PHIxN_ALPHA" in capsys.readouterr().err
+    assert not build.exists() and not out.exists()

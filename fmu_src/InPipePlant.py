@@ -9,55 +9,21 @@ import math
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
 
-from inpipe_fmi import Var, fail_fatally, finish_model_description, log_error, register_all, tolerance_from_setup
-from inpipe_model import ALPHA_OP, PARAMETER_INFO, TABLE_1, ParameterError, Parameters, Plant
+from inpipe_fmi import fail_fatally, finish_model_description, log_error, register_all, tolerance_from_setup
+from inpipe_fmi.plant_variables import DEFAULT_EXPERIMENT, DESCRIPTION, VARIABLES
+from inpipe_model import PARAMETER_INFO, ParameterError, Parameters, Plant
 from inpipe_model.integrator import DEFAULT_RTOL, IntegrationError
 from inpipe_model.plant import InputError
-
-_T1 = TABLE_1.as_dict()
-
-VARIABLES = (
-    Var("T_m", "Real", "input", 0.0, "N.m", "main motor torque, held over each communication step"),
-    Var("T_s", "Real", "input", 0.0, "N.m", "steering motor torque, held over each communication step"),
-    Var("phi", "Real", "output", 0.0, "rad", "x1: hull rotation angle"),
-    Var("phi_dot", "Real", "output", 0.0, "rad/s", "x2: hull rotation rate"),
-    Var("alpha", "Real", "output", ALPHA_OP, "rad", "x3: wheel (steering) angle"),
-    Var("alpha_dot", "Real", "output", 0.0, "rad/s", "x4: wheel angle rate"),
-    Var("z", "Real", "output", 0.0, "m", "axial position of the robot centre (integral of z_dot)"),
-    Var("z_dot", "Real", "output", 0.0, "m/s", "axial velocity R tan(alpha) phi_dot (Eq. 3)"),
-    Var("E_mech", "Real", "output", 0.0, "J", "mechanical energy T + lambda g z (Eq. 7, 9)"),
-) + tuple(
-    Var(name, "Integer" if name == "n_wheels" else "Real", "parameter", _T1[name],
-        None if unit == "1" else unit, f"Table 1: {meaning} ({symbol})")
-    for name, symbol, unit, meaning in PARAMETER_INFO
-) + (
-    Var("phi_0", "Real", "parameter", 0.0, "rad", "initial hull angle"),
-    Var("phi_dot_0", "Real", "parameter", 0.0, "rad/s", "initial hull rate"),
-    Var("alpha_0", "Real", "parameter", ALPHA_OP, "rad", "initial wheel angle (5 deg)"),
-    Var("alpha_dot_0", "Real", "parameter", 0.0, "rad/s", "initial wheel angle rate"),
-    Var("z_0", "Real", "parameter", 0.0, "m", "initial axial position"),
-    Var("alpha_op", "Real", "parameter", ALPHA_OP, "rad", "operating point of equations='eq33' (5 deg)"),
-    Var("alpha_max", "Real", "parameter", math.radians(89.0), "rad",
-        "|alpha| limit: reaching it ends the step with an error (tan is singular at 90 deg)"),
-    Var("equations", "String", "parameter", "eq33", None,
-        "model: 'paper' (Eq. 15-17 as printed), 'lagrange' (re-derived from Eq. 7-9, 14), 'eq33' (Eq. 33; "
-        "the default, as on InPipeController, so that the two FMUs agree out of the box)"),
-    Var("integrator", "String", "parameter", "auto", None,
-        "'auto' (explicit Dormand-Prince 5(4), switching to exponential Rosenbrock exprb32 when stiff), "
-        "'explicit' or 'exponential'; error-controlled at the fmi2SetupExperiment tolerance (default 1e-8)"),
-)
 
 
 class InPipePlant(Fmi2Slave):
     """Screw in-pipe inspection robot (paper Sec. 2, Table 1): torques in, state out."""
 
     author = "inpipe project"
-    description = ("Screw in-pipe inspection robot with steerable wheel angle: 2-DOF model of "
-                   "'Optimal Control of Screw In-pipe Inspection Robot with Controllable Pitch Rate'. "
-                   "Inputs T_m, T_s [N.m]; outputs phi, phi_dot, alpha, alpha_dot, z, z_dot.")
+    description = DESCRIPTION
     version = "0.1.0"
     license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3, tolerance=DEFAULT_RTOL)
+    default_experiment = DefaultExperiment(*DEFAULT_EXPERIMENT)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -1,0 +1,13 @@
+"""The native (C) plant FMUs: generator, C sources and build.
+
+``symbolic``
+    the model as sympy expressions;
+``generate``
+    prints the C model and variable table from them (``python -m inpipe_native.generate``);
+``c/``
+    the C sources: the generated model, the integrator, the plant core, the FMI
+    runtime shared by both interfaces, and the FMI 2.0 and FMI 3.0 layers;
+``build``
+    compiles them with the system C compiler into FMI 2.0 and FMI 3.0
+    Co-Simulation FMUs that need no Python.
+"""

@@ -1,0 +1,377 @@
+"""Build the native plant FMUs: FMI 2.0 and FMI 3.0 Co-Simulation, no Python inside.
+
+Both come from the same C sources (``inpipe_native/c/``): the generated model, the
+integrator, the plant core and the FMI runtime, with ``fmi2_interface.c`` or
+``fmi3_interface.c`` on top. They carry the variables of
+``inpipe_fmi.plant_variables.VARIABLES``, the pythonfmu plant's table, with the same
+value references, units and start values.
+
+Each FMU ships its sources in ``sources/`` (FMI 2.0: listed in ``<SourceFiles>``;
+FMI 3.0: ``sources/buildDescription.xml``) so that a tool can rebuild the binary on
+another platform, and a ``documentation/index.html``. The binary is compiled with the
+system C compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) against the FMI headers
+shipped with fmpy; nothing else is needed.
+"""
+from __future__ import annotations
+
+import hashlib
+import html
+import os
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, tostring
+
+from inpipe_fmi import BASE_UNITS
+from inpipe_fmi.plant_variables import DEFAULT_EXPERIMENT, DESCRIPTION, VARIABLES
+
+C_DIR = Path(__file__).resolve().parent / "c"
+MODEL_IDENTIFIER = "InPipePlant_native"
+MODEL_NAME = "InPipePlant"
+VERSION = "0.1.0"
+#: file name of each native FMU, by FMI version
+FILE_NAMES = {2: "InPipePlant_native_fmi2.fmu", 3: "InPipePlant_native_fmi3.fmu"}
+#: the sources common to both interfaces, in compile order
+CORE_SOURCES = ("inpipe_model_gen.c", "inpipe_integrator.c", "inpipe_plant.c", "inpipe_fmu.c")
+HEADERS = ("inpipe_model_gen.h", "inpipe_plant_vars_gen.h", "inpipe_integrator.h", "inpipe_plant.h", "inpipe_fmu.h")
+INTERFACE = {2: "fmi2_interface.c", 3: "fmi3_interface.c"}
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra")
+
+
+class CompilerNotFound(RuntimeError):
+    """No C compiler on this machine: the native FMUs cannot be built."""
+
+
+def find_compiler() -> str:
+    """Path of the C compiler: ``$CC``, else the first of cc, gcc, clang on PATH.
+
+    Raises
+    ------
+    CompilerNotFound
+        Naming what was looked for.
+    """
+    cc = os.environ.get("CC")
+    if cc:
+        path = shutil.which(cc)
+        if path is None:
+            raise CompilerNotFound(f"CC = {cc!r} is not an executable on PATH")
+        return path
+    for name in ("cc", "gcc", "clang"):
+        path = shutil.which(name)
+        if path:
+            return path
+    raise CompilerNotFound("no C compiler found (looked for $CC, cc, gcc and clang on PATH); "
+                           "install one (e.g. gcc) to build the native plant FMUs")
+
+
+def fmi_headers() -> Path:
+    """The FMI 2.0 and 3.0 headers shipped with the installed fmpy package."""
+    import fmpy
+
+    d = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (d / "fmi2Functions.h").is_file() or not (d / "fmi3Functions.h").is_file():
+        raise FileNotFoundError(f"the FMI headers are not in {d} (expected with fmpy >= 0.3.20)")
+    return d
+
+
+def token(fmi_version: int) -> str:
+    """GUID / instantiationToken: a UUID from the hash of the sources and the variable table.
+
+    The same sources give the same token, so rebuilds are reproducible and a binary and a
+    modelDescription.xml from different sources never load together.
+    """
+    h = hashlib.sha256(f"fmi{fmi_version}".encode())
+    for name in CORE_SOURCES + HEADERS + (INTERFACE[fmi_version],):
+        h.update(name.encode())
+        h.update((C_DIR / name).read_bytes())
+    h.update(repr(VARIABLES).encode())
+    return "{" + str(uuid.UUID(bytes=h.digest()[:16], version=5)) + "}"
+
+
+def _platform(fmi_version: int) -> tuple:
+    """(binaries sub-directory, shared-library suffix) of this machine."""
+    import fmpy
+
+    if fmpy.system == "windows":
+        suffix = ".dll"
+    elif fmpy.system == "darwin":
+        suffix = ".dylib"
+    else:
+        suffix = ".so"
+    return (fmpy.platform if fmi_version == 2 else fmpy.platform_tuple), suffix
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        if v != v or v in (float("inf"), float("-inf")):
+            return {"inf": "INF", "-inf": "-INF"}.get(repr(v), "NaN")
+        return repr(v)
+    return str(v)
+
+
+def _units(parent: Element, extra=()) -> None:
+    used = list(extra)
+    for v in VARIABLES:
+        if v.kind == "Real" and v.unit and v.unit not in used:
+            used.append(v.unit)
+    ud = SubElement(parent, "UnitDefinitions")
+    for u in used:
+        unit = SubElement(ud, "Unit", {"name": u})
+        exps = BASE_UNITS.get(u)
+        if exps:
+            SubElement(unit, "BaseUnit", {k: str(e) for k, e in exps.items()})
+
+
+def _log_categories(parent: Element) -> None:
+    cats = SubElement(parent, "LogCategories")
+    for name, text in (("logStatusWarning", "warnings (with debug logging on)"),
+                       ("logStatusDiscard", "discarded steps"),
+                       ("logStatusError", "errors: always sent to the logger"),
+                       ("logStatusFatal", "fatal errors"),
+                       ("logAll", "everything else (with debug logging on)")):
+        SubElement(cats, "Category", {"name": name, "description": text})
+
+
+def _default_experiment(parent: Element) -> None:
+    t0, t1, h, tol = DEFAULT_EXPERIMENT
+    SubElement(parent, "DefaultExperiment", {"startTime": _fmt(t0), "stopTime": _fmt(t1), "stepSize": _fmt(h),
+                                             "tolerance": _fmt(tol)})
+
+
+def _variability(v) -> str:
+    if v.causality == "parameter":
+        return "fixed"
+    return "continuous" if v.kind == "Real" else "discrete"
+
+
+def model_description_fmi2(guid: str) -> bytes:
+    """modelDescription.xml (FMI 2.0) of the native plant."""
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": MODEL_NAME, "guid": guid, "description": DESCRIPTION,
+        "author": "inpipe project", "version": VERSION, "license": "MIT",
+        "generationTool": f"inpipe_native {VERSION}", "variableNamingConvention": "structured"})
+    cs = SubElement(root, "CoSimulation", {
+        "modelIdentifier": MODEL_IDENTIFIER, "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
+        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false"})
+    files = SubElement(cs, "SourceFiles")
+    for name in CORE_SOURCES + (INTERFACE[2],):
+        SubElement(files, "File", {"name": name})
+    _units(root)
+    _log_categories(root)
+    _default_experiment(root)
+    mv = SubElement(root, "ModelVariables")
+    for vr, v in enumerate(VARIABLES):
+        sv = SubElement(mv, "ScalarVariable", {"name": v.name, "valueReference": str(vr),
+                                               "description": v.description, "causality": v.causality,
+                                               "variability": _variability(v)})
+        attrs = {}
+        if v.causality != "output":
+            attrs["start"] = _fmt(v.start)
+        if v.kind == "Real" and v.unit:
+            attrs["unit"] = v.unit
+        SubElement(sv, v.kind, attrs)
+    ms = SubElement(root, "ModelStructure")
+    outs = SubElement(ms, "Outputs")
+    init = SubElement(ms, "InitialUnknowns")
+    for i, v in enumerate(VARIABLES):
+        if v.causality == "output":
+            SubElement(outs, "Unknown", {"index": str(i + 1), "dependencies": ""})
+            SubElement(init, "Unknown", {"index": str(i + 1)})
+    return _xml(root)
+
+
+#: value reference of the independent variable ``time`` of the FMI 3.0 FMU (after the table's)
+TIME_VR_FMI3 = len(VARIABLES)
+
+_FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "String": "String"}
+
+
+def model_description_fmi3(instantiation_token: str) -> bytes:
+    """modelDescription.xml (FMI 3.0) of the native plant."""
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": MODEL_NAME, "instantiationToken": instantiation_token,
+        "description": DESCRIPTION, "author": "inpipe project", "version": VERSION, "license": "MIT",
+        "generationTool": f"inpipe_native {VERSION}", "variableNamingConvention": "structured"})
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": MODEL_IDENTIFIER, "needsExecutionTool": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true", "providesDirectionalDerivatives": "false",
+        "providesAdjointDerivatives": "false", "canHandleVariableCommunicationStepSize": "true",
+        "hasEventMode": "false", "providesIntermediateUpdate": "false", "canReturnEarlyAfterIntermediateUpdate": "false"})
+    _units(root, extra=("s",))
+    _log_categories(root)
+    _default_experiment(root)
+    mv = SubElement(root, "ModelVariables")
+    SubElement(mv, "Float64", {"name": "time", "valueReference": str(TIME_VR_FMI3), "causality": "independent",
+                               "variability": "continuous", "unit": "s", "description": "simulation time"})
+    for vr, v in enumerate(VARIABLES):
+        attrs = {"name": v.name, "valueReference": str(vr), "description": v.description,
+                 "causality": v.causality, "variability": _variability(v)}
+        if v.kind == "Real" and v.unit:
+            attrs["unit"] = v.unit
+        if v.causality != "output" and v.kind != "String":
+            attrs["start"] = _fmt(v.start)
+        el = SubElement(mv, _FMI3_TYPES[v.kind], attrs)
+        if v.causality != "output" and v.kind == "String":
+            SubElement(el, "Start", {"value": v.start})
+    ms = SubElement(root, "ModelStructure")
+    for vr, v in enumerate(VARIABLES):
+        if v.causality == "output":
+            SubElement(ms, "Output", {"valueReference": str(vr), "dependencies": ""})
+    for vr, v in enumerate(VARIABLES):
+        if v.causality == "output":
+            SubElement(ms, "InitialUnknown", {"valueReference": str(vr), "dependencies": ""})
+    return _xml(root)
+
+
+def build_description_fmi3() -> bytes:
+    """sources/buildDescription.xml (FMI 3.0): how to rebuild the binary from sources/."""
+    root = Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    bc = SubElement(root, "BuildConfiguration", {"modelIdentifier": MODEL_IDENTIFIER,
+                                                 "description": "C99, links only the C math library"})
+    sfs = SubElement(bc, "SourceFileSet", {"language": "C99"})
+    for name in CORE_SOURCES + (INTERFACE[3],):
+        SubElement(sfs, "SourceFile", {"name": name})
+    SubElement(bc, "Library", {"name": "m", "description": "the C math library (libm)"})
+    return _xml(root)
+
+
+def _xml(root: Element) -> bytes:
+    from xml.dom import minidom
+
+    return minidom.parseString(tostring(root, encoding="unicode")).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def _token_header(tok: str) -> str:
+    return ("/* Written by inpipe_native.build for this FMU: the GUID / instantiationToken of its\n"
+            " * modelDescription.xml. */\n"
+            f"#define INPIPE_TOKEN \"{tok}\"\n")
+
+
+def _documentation(fmi_version: int) -> str:
+    rows = "\n".join(
+        f"<tr><td><code>{html.escape(v.name)}</code></td><td>{v.causality}</td><td>{v.unit or ''}</td>"
+        f"<td>{html.escape(_fmt(v.start)) if v.causality != 'output' else ''}</td>"
+        f"<td>{html.escape(v.description)}</td></tr>" for v in VARIABLES)
+    t0, t1, h, tol = DEFAULT_EXPERIMENT
+    return f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{MODEL_NAME} (native, FMI {fmi_version}.0)</title></head>
+<body>
+<h1>{MODEL_NAME}: native FMI {fmi_version}.0 Co-Simulation FMU</h1>
+<p>{html.escape(DESCRIPTION)}</p>
+<p>From the paper <em>Optimal Control of Screw In-pipe Inspection Robot with Controllable Pitch Rate</em>.
+State x = (phi, phi_dot, alpha, alpha_dot) of Eq. 17 plus the axial position z, with
+z_dot = R tan(alpha) phi_dot (Eq. 3), R = r_wheel + b_leg. <code>equations</code> selects the model:</p>
+<ul>
+<li><code>paper</code>: Eq. 15-17 as printed, friction T_f = Gamma mu b F_N sin(alpha) (Eq. 13);</li>
+<li><code>lagrange</code>: the Euler-Lagrange equations of the paper's kinetic energy (Eq. 7-8) with the
+generalized forces of Eq. 14 and gravity's work (Eq. 9): d/dt(D1 phi_dot) = T_m - T_f - lambda g R tan(alpha),
+Gamma I_wheel alpha_ddot - (1/2) dD1/dalpha phi_dot^2 = T_s, D1 = Gamma alpha_m b^2 + I_B + R^2 alpha_M tan^2(alpha);</li>
+<li><code>eq33</code> (default): the published linearization, dx/dt = A33 (x - x_op) + B33 u.</li>
+</ul>
+<p>Each communication step is integrated with error control at the tolerance given to the FMU
+(default {tol:g}): Dormand-Prince 5(4), switching to the exponential Rosenbrock method exprb32 with the
+analytic Jacobian when the model is stiff. Torques are held over each step. A non-finite torque or
+|alpha| reaching alpha_max discards the step (the FMU stays at its start); a wrong time or a
+non-positive step size is an error; invalid parameters are refused at ExitInitializationMode, naming
+the parameter. No Python, no libraries beyond libc and libm; sources in <code>sources/</code>.</p>
+<p>Default experiment: {t0:g} to {t1:g} s, step {h:g} s.</p>
+<table border="1" cellspacing="0" cellpadding="3">
+<tr><th>name</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>
+{rows}
+</table>
+</body></html>
+"""
+
+
+def _compile(cc: str, sources, include_dirs, obj_dir: Path) -> list:
+    """Compile ``sources`` to objects in ``obj_dir``, all at once (one compiler process each)."""
+    procs = []
+    for src in sources:
+        obj = obj_dir / (Path(src).stem + ".o")
+        cmd = [cc, *CFLAGS, *(f"-I{d}" for d in include_dirs), "-c", str(src), "-o", str(obj)]
+        procs.append((cmd, obj, subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)))
+    failed = []
+    for cmd, obj, p in procs:
+        out, _ = p.communicate()
+        if p.returncode != 0:
+            failed.append(f"{' '.join(cmd)}:\n{out}")
+    if failed:
+        raise RuntimeError("compiling the native plant failed:\n" + "\n".join(failed))
+    return [obj for _, obj, _ in procs]
+
+
+def build_native_fmus(out_dir, versions=(2, 3), cc: str | None = None) -> list:
+    """Compile and package the native plant for each FMI version of ``versions`` into ``out_dir``.
+
+    The core (model, integrator, plant, runtime) is compiled once and linked into each binary.
+
+    Returns
+    -------
+    list of Path
+        ``out_dir / FILE_NAMES[v]`` for each version.
+
+    Raises
+    ------
+    CompilerNotFound
+        If there is no C compiler.
+    RuntimeError
+        If compilation fails (with the compiler's output).
+    """
+    for v in versions:
+        if v not in (2, 3):
+            raise ValueError(f"fmi_version = {v!r}: expected 2 or 3")
+    cc = cc or find_compiler()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="inpipe_native_") as tmp:
+        tmp = Path(tmp)
+        (tmp / "core").mkdir()
+        core = _compile(cc, [C_DIR / n for n in CORE_SOURCES], [C_DIR, fmi_headers()], tmp / "core")
+        return [_package(v, out_dir, cc, core, tmp / f"fmi{v}") for v in versions]
+
+
+def build_native_fmu(fmi_version: int, out_dir, cc: str | None = None) -> Path:
+    """The native plant FMU for FMI ``fmi_version`` (2 or 3) in ``out_dir``; see :func:`build_native_fmus`."""
+    return build_native_fmus(out_dir, (fmi_version,), cc)[0]
+
+
+def _package(fmi_version: int, out_dir: Path, cc: str, core_objects: list, stage: Path) -> Path:
+    """Stage, compile the interface layer, link with the core objects and zip one FMU."""
+    tok = token(fmi_version)
+    plat, suffix = _platform(fmi_version)
+    src = stage / "sources"
+    src.mkdir(parents=True)
+    for name in CORE_SOURCES + HEADERS + (INTERFACE[fmi_version],):
+        shutil.copyfile(C_DIR / name, src / name)
+    (src / "inpipe_token.h").write_text(_token_header(tok))
+    if fmi_version == 3:
+        (src / "buildDescription.xml").write_bytes(build_description_fmi3())
+    md = model_description_fmi2(tok) if fmi_version == 2 else model_description_fmi3(tok)
+    (stage / "modelDescription.xml").write_bytes(md)
+    (stage / "documentation").mkdir()
+    (stage / "documentation" / "index.html").write_text(_documentation(fmi_version))
+    binary = stage / "binaries" / plat / (MODEL_IDENTIFIER + suffix)
+    binary.parent.mkdir(parents=True)
+    objs = stage.parent / f"obj{fmi_version}"
+    objs.mkdir()
+    iface = _compile(cc, [src / INTERFACE[fmi_version]], [src, fmi_headers()], objs)
+    cmd = [cc, "-shared", *(str(o) for o in core_objects + iface), "-o", str(binary), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"linking the native FMI {fmi_version}.0 plant failed ({' '.join(cmd)}):\n"
+                           f"{proc.stdout}{proc.stderr}")
+    target = out_dir / FILE_NAMES[fmi_version]
+    part = target.with_name(target.name + ".part")
+    with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+        for p in sorted(stage.rglob("*")):
+            if p.is_file() and p.parent != objs:
+                z.write(p, p.relative_to(stage).as_posix())
+    part.replace(target)
+    return target

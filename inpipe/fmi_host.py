@@ -15,7 +15,7 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 from fmpy import calloc, free
 
 _STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
@@ -75,6 +75,48 @@ class FmuLog:
 
     def problems(self):
         return [r for r in self.records if r.status in ("WARNING", "DISCARD", "ERROR", "FATAL")]
+
+
+class FmiStatus(RuntimeError):
+    """An FMI function returned Discard, Error or Fatal (the FMU's log says why)."""
+
+    def __init__(self, function, status):
+        super().__init__(f"{function} returned {_STATUS[status] if 0 <= status < len(_STATUS) else status}")
+        self.function = function
+        self.status = status
+
+
+class RealPort:
+    """Get or set a fixed list of Real variables with one direct FMI call.
+
+    fmpy's ``getReal``/``setReal`` build two ctypes arrays and go through its call logger on
+    every call (about 3 us each under CPython); a co-simulation master makes six such calls per
+    step. A port builds its arrays once and calls the FMI function itself, with the same status
+    check: a status worse than Warning raises :class:`FmiStatus`.
+    """
+
+    def __init__(self, slave: "Slave", names, setting: bool = False):
+        fmu = slave._fmu
+        n = len(names)
+        self.names = list(names)
+        self._n = n
+        self._vr = (fmi2ValueReference * n)(*slave.vr(names))
+        self._buf = (fmi2Real * n)()
+        self._c = fmu.component
+        self._fname = "fmi2SetReal" if setting else "fmi2GetReal"
+        self._f = fmu._functions[self._fname]
+
+    def get(self) -> list:
+        status = self._f(self._c, self._vr, self._n, self._buf)
+        if status > 1:
+            raise FmiStatus(self._fname, status)
+        return self._buf[:]
+
+    def set(self, values) -> None:
+        self._buf[:] = values
+        status = self._f(self._c, self._vr, self._n, self._buf)
+        if status > 1:
+            raise FmiStatus(self._fname, status)
 
 
 class Slave:
@@ -191,6 +233,22 @@ class Slave:
 
     def do_step(self, t: float, h: float) -> None:
         self._call(f"fmi2DoStep(t = {t:.9g} s, h = {h:.3g} s)", self._fmu.doStep, t, h)
+
+    def real_port(self, names, setting: bool = False) -> "RealPort":
+        """A fast getter (or setter) of the Real variables ``names``, for a master's inner loop."""
+        return RealPort(self, names, setting)
+
+    def stepper(self):
+        """A fast ``fmi2DoStep(t, h)``: raises :class:`FmiStatus` on a status worse than Warning."""
+        f = self._fmu._functions["fmi2DoStep"]
+        c = self._fmu.component
+
+        def do_step(t, h):
+            status = f(c, t, h, 1)
+            if status > 1:
+                raise FmiStatus("fmi2DoStep", status)
+
+        return do_step
 
     def get_state(self):
         return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)

@@ -156,49 +156,50 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
                  if v.causality == "output" and v.name not in TORQUES]
         names = ["time", *plant_outputs, *TORQUES, *(f"d_{n}" for n in TORQUES)] + [
             f"controller.{n}" for n in extra]
-        p_out = plant.vr(plant_outputs)
-        p_in = plant.vr(TORQUES)
-        c_in = controller.vr(STATE)
-        c_tq = controller.vr(TORQUES)
-        c_ex = controller.vr(extra)
-        pf, cf = plant._fmu, controller._fmu  # hot loop: fmpy calls directly, errors mapped below
+        # hot loop: one direct FMI call each (fmi_host.RealPort); a failing call raises, mapped below
+        p_out = plant.real_port(plant_outputs)
+        p_in = plant.real_port(TORQUES, setting=True)
+        c_in = controller.real_port(STATE, setting=True)
+        c_tq = controller.real_port(TORQUES)
+        c_ex = controller.real_port(extra) if extra else None
+        p_step, c_step = plant.stepper(), controller.stepper()
         n_state = len(STATE)
         bar = _progress(n_steps) if progress else None
-        y = pf.getReal(p_out)
-        u = cf.getReal(c_tq)
+        y = p_out.get()
+        u = c_tq.get()
         k = 0
         try:
             for k in range(n_steps):
                 t = t0 + k * step
                 if coupling == "gauss-seidel":
-                    cf.setReal(c_in, y[:n_state])
-                    cf.doStep(t, step)
-                    u = cf.getReal(c_tq)
-                    ex = cf.getReal(c_ex) if c_ex else []
+                    c_in.set(y[:n_state])
+                    c_step(t, step)
+                    u = c_tq.get()
+                    ex = c_ex.get() if c_ex else []
                     d = disturbance(t) if disturbance is not None else (0.0, 0.0)
-                    pf.setReal(p_in, [u[0] + d[0], u[1] + d[1]])
+                    p_in.set((u[0] + d[0], u[1] + d[1]))
                     rows.append([t, *y, *u, *d, *ex])
-                    pf.doStep(t, step)
+                    p_step(t, step)
                 else:
                     d = disturbance(t) if disturbance is not None else (0.0, 0.0)
-                    ex = cf.getReal(c_ex) if c_ex else []
-                    pf.setReal(p_in, [u[0] + d[0], u[1] + d[1]])
-                    cf.setReal(c_in, y[:n_state])
+                    ex = c_ex.get() if c_ex else []
+                    p_in.set((u[0] + d[0], u[1] + d[1]))
+                    c_in.set(y[:n_state])
                     rows.append([t, *y, *u, *d, *ex])
-                    pf.doStep(t, step)
-                    cf.doStep(t, step)
-                    u = cf.getReal(c_tq)
-                y = pf.getReal(p_out)
+                    p_step(t, step)
+                    c_step(t, step)
+                    u = c_tq.get()
+                y = p_out.get()
                 for i, bound in checks:
                     if not abs(y[i]) <= bound:
                         raise _LimitExceeded(t + step, plant_outputs[i], y[i], bound)
                 if bar is not None and k % 1000 == 999:
                     bar.update(1000)
             t = t0 + n_steps * step
-            ex = cf.getReal(c_ex) if c_ex else []
+            ex = c_ex.get() if c_ex else []
             rows.append([t, *y, *u, 0.0, 0.0, *ex])
         except _LimitExceeded as e:  # a stop asked for, not an FMU failure: keep the row at the limit
-            ex = cf.getReal(c_ex) if c_ex else []
+            ex = c_ex.get() if c_ex else []
             rows.append([e.t, *y, *u, 0.0, 0.0, *ex])
             ok, message = False, str(e)
         except Exception as e:  # an FMU call failed: keep what was computed

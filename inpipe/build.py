@@ -1,18 +1,24 @@
-"""Build InPipePlant.fmu and InPipeController.fmu with pythonfmu.
+"""Build the FMUs: InPipePlant.fmu and InPipeController.fmu with pythonfmu, and the native plants.
 
-Each FMU ships its own copy of the project's packages under names made unique
-by a hash of their sources (``inpipe_model_<tag>`` ...), and an entry module
+Each pythonfmu FMU ships its own copy of the project's packages under names made
+unique by a hash of their sources (``inpipe_model_<tag>`` ...), and an entry module
 ``inpipe_plant_<tag>``: pythonfmu FMUs share one interpreter and one module
 cache, so an FMU must never pick up another FMU's (or the host's) copy.
+
+The native plant FMUs (FMI 2.0 and FMI 3.0, no Python inside) are built by
+:mod:`inpipe_native.build` with the system C compiler; where there is none they
+are skipped with a message and everything else is still built.
 """
 from __future__ import annotations
 
 import hashlib
 import re
-import shutil
+import sys
 import tempfile
-import zipfile
 from pathlib import Path
+
+from inpipe_native.build import FILE_NAMES as NATIVE_FILE_NAMES
+from inpipe_native.build import CompilerNotFound, build_native_fmu, build_native_fmus, find_compiler
 
 REPO = Path(__file__).resolve().parent.parent
 FMU_SRC = REPO / "fmu_src"
@@ -87,17 +93,60 @@ def build_fmu(name: str, out_dir: Path | str = REPO / "build") -> Path:
     return Path(fmu)
 
 
-def build_all(out_dir: Path | str = REPO / "build", names=None) -> list:
-    """Build every FMU (or those in ``names``); returns their paths.
+#: name of each native plant FMU (its file name without .fmu) -> FMI version
+NATIVE = {Path(f).stem: v for v, f in NATIVE_FILE_NAMES.items()}
+#: the plant implementations a command can use: the native FMI 2.0 FMU, or the pythonfmu one
+PLANT_IMPLS = ("native", "pythonfmu")
 
-    When both FMUs are built, InPipeSystem.ssp (inpipe.ssp.build_ssp) is written beside
-    them and its path is the last of the list.
+
+def build_native(name: str, out_dir: Path | str = REPO / "build") -> Path:
+    """Build the native plant FMU ``name`` (a key of :data:`NATIVE`) into ``out_dir``."""
+    return build_native_fmu(NATIVE[name], out_dir)
+
+
+def build_plant(out_dir: Path | str = REPO / "build", impl: str = "native") -> Path:
+    """The plant FMU of implementation ``impl`` (:data:`PLANT_IMPLS`), built into ``out_dir``.
+
+    ``"native"`` is the FMI 2.0 native plant; where no C compiler is found it falls back
+    to the pythonfmu plant (InPipePlant.fmu) with a one-line note on stderr.
     """
-    names = list(FMUS) if names is None else list(names)
-    paths = [build_fmu(n, out_dir) for n in names]
-    built = dict(zip(names, paths))
+    if impl not in PLANT_IMPLS:
+        raise ValueError(f"plant implementation {impl!r}: expected one of {', '.join(PLANT_IMPLS)}")
+    if impl == "native":
+        try:
+            return build_native_fmu(2, out_dir)
+        except CompilerNotFound as e:
+            print(f"inpipe: {e}; using the pythonfmu plant InPipePlant.fmu instead", file=sys.stderr)
+    return build_fmu("InPipePlant", out_dir)
+
+
+def build_all(out_dir: Path | str = REPO / "build", names=None) -> list:
+    """Build every FMU (or those in ``names``: keys of :data:`FMUS` and :data:`NATIVE`); their paths.
+
+    When both pythonfmu FMUs are built, InPipeSystem.ssp (inpipe.ssp.build_ssp) is written beside
+    them. The native plants are built when a C compiler is found; without one, and unless they
+    were asked for by name, they are skipped with a one-line note on stderr.
+    """
+    asked = names is not None
+    names = list(FMUS) + list(NATIVE) if names is None else list(names)
+    unknown = [n for n in names if n not in FMUS and n not in NATIVE]
+    if unknown:
+        raise ValueError(f"unknown FMU {', '.join(map(repr, unknown))}: expected {', '.join(list(FMUS) + list(NATIVE))}")
+    built = {n: build_fmu(n, out_dir) for n in names if n in FMUS}
+    paths = list(built.values())
     if "InPipePlant" in built and "InPipeController" in built:
         from .ssp import build_ssp
 
         paths.append(build_ssp(out_dir, built["InPipePlant"], built["InPipeController"]))
+    native = [n for n in names if n in NATIVE]
+    if native:
+        try:
+            find_compiler()
+        except CompilerNotFound as e:
+            if asked:
+                raise
+            print(f"inpipe build: {e}; the native plant FMUs were not built (the pythonfmu FMUs were)",
+                  file=sys.stderr)
+            native = []
+        paths += build_native_fmus(out_dir, [NATIVE[n] for n in native])
     return paths

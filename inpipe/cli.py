@@ -9,7 +9,12 @@ from pathlib import Path
 def _cmd_build(args) -> int:
     from .build import build_all
 
-    for p in build_all(args.out, names=args.only):
+    try:
+        paths = build_all(args.out, names=args.only)
+    except (ValueError, RuntimeError) as e:  # an unknown name, no compiler for an FMU asked for, a failed compile
+        print(f"inpipe build: {e}", file=sys.stderr)
+        return 2
+    for p in paths:
         print(p)
     return 0
 
@@ -18,11 +23,21 @@ def _cmd_build(args) -> int:
 EXTRA_COMMAND_MODULES = ("ssp", "regress", "sweep")
 
 
+def add_plant_impl(p) -> None:
+    """The ``--plant-impl`` option of the commands that build a plant FMU."""
+    from .build import PLANT_IMPLS
+
+    p.add_argument("--plant-impl", choices=PLANT_IMPLS, default="native",
+                   help="plant to build when --plant is not given: the native FMI 2.0 FMU "
+                        "(InPipePlant_native_fmi2.fmu, no Python inside; the pythonfmu plant where no C "
+                        "compiler is found) or the pythonfmu InPipePlant.fmu [default: native]")
+
+
 def _fmus(args):
     """The plant and controller FMUs: the ones given, else freshly built into --build."""
-    from .build import build_fmu
+    from .build import build_fmu, build_plant
 
-    plant = args.plant or build_fmu("InPipePlant", args.build)
+    plant = args.plant or build_plant(args.build, getattr(args, "plant_impl", "native"))
     controller = args.controller or build_fmu("InPipeController", args.build)
     if args.plant or args.controller:
         from . import scenarios
@@ -129,10 +144,11 @@ def _cmd_report(args) -> int:
 
 def _common(p, out="report"):
     p.add_argument("--out", type=Path, default=Path(out), help=f"output directory [default: {out}/]")
-    p.add_argument("--plant", type=Path, default=None, help="plant FMU to use instead of building InPipePlant.fmu")
+    p.add_argument("--plant", type=Path, default=None, help="plant FMU to use instead of building one (--plant-impl)")
     p.add_argument("--controller", type=Path, default=None,
                    help="controller FMU to use instead of building InPipeController.fmu")
     p.add_argument("--build", type=Path, default=Path("build"), help="where FMUs are built [default: build/]")
+    add_plant_impl(p)
     p.add_argument("--t-scale", type=float, default=1.0, help="scale every horizon (e.g. 0.1 for a quick look)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
 
@@ -140,9 +156,12 @@ def _common(p, out="report"):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="inpipe", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    b = sub.add_parser("build", help="build InPipePlant.fmu, InPipeController.fmu and InPipeSystem.ssp")
+    b = sub.add_parser("build", help="build InPipePlant.fmu, InPipeController.fmu, InPipeSystem.ssp and the native "
+                                     "plants InPipePlant_native_fmi2.fmu, InPipePlant_native_fmi3.fmu")
     b.add_argument("--out", type=Path, default=Path("build"), help="output directory [default: build/]")
-    b.add_argument("--only", nargs="*", default=None, help="build only these FMUs (InPipePlant, InPipeController)")
+    b.add_argument("--only", nargs="*", default=None,
+                   help="build only these FMUs (InPipePlant, InPipeController, InPipePlant_native_fmi2, "
+                        "InPipePlant_native_fmi3)")
     b.set_defaults(func=_cmd_build)
     s = sub.add_parser("simulate", help="run one scenario (obstacle, ramp, disturbance, domain)")
     s.add_argument("name")
@@ -156,10 +175,11 @@ def main(argv=None) -> int:
     c.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     c.add_argument("--set", action="append", metavar="FMU.NAME=VALUE",
                    help="start value, e.g. plant.equations=lagrange or controller.law=pole_placement")
-    c.add_argument("--plant", type=Path, default=None, help="plant FMU [default: build InPipePlant.fmu]")
+    c.add_argument("--plant", type=Path, default=None, help="plant FMU [default: build one, see --plant-impl]")
     c.add_argument("--controller", type=Path, default=None,
                    help="controller FMU [default: build InPipeController.fmu]")
     c.add_argument("--build", type=Path, default=Path("build"), help="where FMUs are built [default: build/]")
+    add_plant_impl(c)
     c.add_argument("--out", type=Path, default=Path("run.csv"), help="CSV file [default: run.csv]")
     c.add_argument("--quiet", action="store_true")
     c.set_defaults(func=_cmd_run)

@@ -235,6 +235,7 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
     out.mkdir(parents=True, exist_ok=True)
     executor = {"workers": workers, "scheduler": scheduler, "dask": dask}
     sums, figs, timing = {}, {}, {}
+    fmus = (Path(plant_fmu), Path(controller_fmu))
     path = out / "report.md"
     for k, n in enumerate(names):
         t = time.perf_counter()
@@ -243,12 +244,12 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
                          robustness, executor)
         except BaseException as e:  # keep what the earlier sections measured, then let the error go on
             why = "interrupted" if isinstance(e, KeyboardInterrupt) else f"{type(e).__name__}: {e}"
-            _write(path, S, sums, figs, timing, t_scale, out, incomplete=(n, why, names[k + 1:]))
+            _write(path, S, sums, figs, timing, t_scale, out, incomplete=(n, why, names[k + 1:]), fmus=fmus)
             raise
         timing[n] = time.perf_counter() - t
         if k + 1 < len(names):  # a report of the sections so far, replaced as each one ends
-            _write(path, S, sums, figs, timing, t_scale, out, incomplete=(None, None, names[k + 1:]))
-    _write(path, S, sums, figs, timing, t_scale, out)
+            _write(path, S, sums, figs, timing, t_scale, out, incomplete=(None, None, names[k + 1:]), fmus=fmus)
+    _write(path, S, sums, figs, timing, t_scale, out, fmus=fmus)
     return path
 
 
@@ -276,10 +277,12 @@ def _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_s
         figs[n] = fig_obstacle(sums[n], out) if n == "obstacle" else fig_tracking(sums[n], S[n], out, n)
 
 
-def _write(path, S, sums, figs, timing, t_scale, out, incomplete=None):
+def _write(path, S, sums, figs, timing, t_scale, out, incomplete=None, fmus=None):
     """Write report.md and summary.json for the sections in ``sums`` (all of them finished)."""
     done = {n: s for n, s in sums.items() if n in timing}
     lines = _markdown(S, done, figs, timing, t_scale, out)
+    if fmus is not None:
+        lines[4:4] = [_fmu_line(*fmus), ""]
     if incomplete is not None:
         failed, why, rest = incomplete
         note = ["**Incomplete report.** "
@@ -291,6 +294,20 @@ def _write(path, S, sums, figs, timing, t_scale, out, incomplete=None):
     path.write_text("\n".join(lines) + "\n")
     clean = {n: {k: v for k, v in s.items() if k != "_results"} for n, s in done.items()}
     (out / "summary.json").write_text(json.dumps(clean, indent=2, default=str))
+
+
+def _fmu_line(plant, controller) -> str:
+    """Which FMUs the report ran: file names, FMI version and what generated them."""
+    from fmpy import read_model_description
+
+    def describe(p):
+        try:
+            md = read_model_description(str(p))
+            return f"`{p.name}` (FMI {md.fmiVersion}, {md.generationTool or 'unknown tool'})"
+        except Exception:  # a report is never lost over its header line
+            return f"`{p.name}`"
+
+    return f"FMUs: plant {describe(plant)}, controller {describe(controller)}."
 
 
 def _markdown(S, sums, figs, timing, t_scale, out=None):

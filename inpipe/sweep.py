@@ -1664,10 +1664,13 @@ def register(sub) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("kind", choices=KINDS)
     p.add_argument("--out", type=Path, default=None, help="output directory [default: sweeps/KIND]")
-    p.add_argument("--plant", type=Path, default=None, help="plant FMU to use instead of building InPipePlant.fmu")
+    from .cli import add_plant_impl
+
+    p.add_argument("--plant", type=Path, default=None, help="plant FMU to use instead of building one (--plant-impl)")
     p.add_argument("--controller", type=Path, default=None,
                    help="controller FMU to use instead of building InPipeController.fmu")
     p.add_argument("--build", type=Path, default=Path("build"), help="where FMUs are built [default: build/]")
+    add_plant_impl(p)
     p.add_argument("--laws", nargs="+", default=list(LAWS), choices=LAWS)
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS),
                    help="Table 1 as printed, and with I_wheel = 1e-4 kg m^2 [default: both]")

@@ -28,3 +28,16 @@ def controller_fmu(fmu_dir):
     from inpipe.build import build_fmu
 
     return build_fmu("InPipeController", fmu_dir)
+
+
+@pytest.fixture(scope="session")
+def native_fmus(fmu_dir):
+    """{2: InPipePlant_native_fmi2.fmu, 3: InPipePlant_native_fmi3.fmu}, built with the system C compiler."""
+    from inpipe_native.build import build_native_fmus
+
+    return dict(zip((2, 3), build_native_fmus(fmu_dir)))
+
+
+@pytest.fixture(scope="session")
+def native_fmu(native_fmus):
+    return native_fmus[2]

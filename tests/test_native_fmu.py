@@ -1,0 +1,505 @@
+"""Layer 3 of the native plant: the built FMI 2.0 and FMI 3.0 FMUs under fmpy.
+
+References: the pythonfmu plant (InPipePlant.fmu, itself tested against scipy's DOP853 in
+test_plant_fmu.py), scipy's DOP853 at rtol 1e-13 (tests/_refsolve.py), the stored
+regression references (refs/, scripts/make_regression_refs.py), and the FMI 2.0 / 3.0
+standards for the calling sequence.
+"""
+import ctypes
+import math
+import shutil
+import struct
+import subprocess
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import fmi2Terminated
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from _refsolve import held_input_reference, span_error
+from inpipe.fmi_host import FmuError, Slave
+from inpipe.master import cosimulate
+from inpipe.regress import regress
+from inpipe_fmi.plant_variables import VARIABLES
+from inpipe_model import ALPHA_OP, TABLE_1, Parameters, make_equations
+
+OUTS = ["phi", "phi_dot", "alpha", "alpha_dot", "z"]
+IW4 = Parameters(I_wheel=1e-4)
+
+
+def run2(fmu, start, torques, h=1e-3, tolerance=1e-10, outs=OUTS):
+    """Open loop under the FMI 2.0 host of inpipe (fmpy underneath): the outputs at every point."""
+    with Slave(fmu, "plant", start_values=start, tolerance=tolerance) as s:
+        vin, vout = s.vr(["T_m", "T_s"]), s.vr(outs)
+        rows = [s.get_real(vout)]
+        for k, (Tm, Ts) in enumerate(torques):
+            s.set_real(vin, [Tm, Ts])
+            s.do_step(k * h, h)
+            rows.append(s.get_real(vout))
+    return np.array(rows)
+
+
+class Fmi3:
+    """The FMI 3.0 FMU under fmpy's FMU3Slave, with its log kept."""
+
+    def __init__(self, fmu, start=None, tolerance=1e-10, name="plant3"):
+        self.md = read_model_description(str(fmu))
+        self.vrs = {v.name: v for v in self.md.modelVariables}
+        self.log = []
+        self.dir = extract(str(fmu))
+        self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(loggingOn=True, logMessage=self._log)
+        self.fmu.enterInitializationMode(tolerance=tolerance, startTime=0.0)
+        for n, v in (start or {}).items():
+            var = self.vrs[n]
+            {"Float64": self.fmu.setFloat64, "Int32": self.fmu.setInt32,
+             "String": self.fmu.setString}[var.type]([var.valueReference], [v])
+        self.fmu.exitInitializationMode()
+
+    def _log(self, env, status, category, message):
+        self.log.append(message.decode())
+
+    def vr(self, names):
+        return [self.vrs[n].valueReference for n in names]
+
+    def run(self, torques, h=1e-3, outs=OUTS):
+        vin, vout = self.vr(["T_m", "T_s"]), self.vr(outs)
+        rows = [self.fmu.getFloat64(vout)]
+        for k, (Tm, Ts) in enumerate(torques):
+            self.fmu.setFloat64(vin, [Tm, Ts])
+            self.fmu.doStep(k * h, h)
+            rows.append(self.fmu.getFloat64(vout))
+        return np.array(rows)
+
+    def free(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+# ------------------------------------------------------------------ the FMUs as files
+@pytest.mark.parametrize("version", [2, 3])
+def test_validate_reports_no_problems(native_fmus, version):
+    assert validate_fmu(str(native_fmus[version])) == []
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_same_variables_units_and_starts_as_the_pythonfmu_plant(native_fmus, plant_fmu, version):
+    py = {v.name: v for v in read_model_description(str(plant_fmu)).modelVariables}
+    md = read_model_description(str(native_fmus[version]))
+    nat = {v.name: v for v in md.modelVariables if v.causality != "independent"}
+    assert list(nat) == list(py) == [v.name for v in VARIABLES]
+    types = {"Float64": "Real", "Int32": "Integer", "String": "String", "Real": "Real", "Integer": "Integer"}
+    for name, p in py.items():
+        n = nat[name]
+        assert (types[n.type], n.causality, n.variability, n.unit, n.valueReference) == (
+            p.type, p.causality, p.variability, p.unit, p.valueReference), name
+        if p.causality != "output":
+            conv = float if p.type == "Real" else (int if p.type == "Integer" else str)
+            table = next(v.start for v in VARIABLES if v.name == name)
+            assert conv(n.start) == table, name  # written with repr: the exact double of the table
+            if p.type == "Real":  # pythonfmu 0.7 writes 16 significant digits, which need not round-trip:
+                # alpha_max = 1.5533430342749532 reads back 1 ulp off from its XML ("1.553343034274953")
+                assert conv(p.start) == pytest.approx(table, rel=2.3e-16, abs=0), name
+            else:
+                assert conv(p.start) == table, name
+    assert md.coSimulation.modelIdentifier == "InPipePlant_native" and md.modelName == "InPipePlant"
+
+
+def test_fmu_layouts_and_sources(native_fmus):
+    with zipfile.ZipFile(native_fmus[2]) as z:
+        n2 = z.namelist()
+        md2 = z.read("modelDescription.xml").decode()
+    with zipfile.ZipFile(native_fmus[3]) as z:
+        n3 = z.namelist()
+        bd = z.read("sources/buildDescription.xml").decode()
+    assert "binaries/linux64/InPipePlant_native.so" in n2 and "binaries/x86_64-linux/InPipePlant_native.so" in n3
+    assert 'needsExecutionTool="false"' in md2 and "<SourceFiles>" in md2
+    for names in (n2, n3):
+        assert "documentation/index.html" in names and "sources/inpipe_model_gen.c" in names
+        assert not any(n.startswith("resources/") for n in names)  # nothing for an interpreter
+    assert 'language="C99"' in bd and 'name="fmi3_interface.c"' in bd
+
+
+def _binary(fmu, tmp_path, version):
+    d = tmp_path / f"x{version}"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(d)
+    return d / ("binaries/linux64" if version == 2 else "binaries/x86_64-linux") / "InPipePlant_native.so"
+
+
+@pytest.mark.skipif(shutil.which("readelf") is None, reason="readelf (binutils) not installed")
+@pytest.mark.parametrize("version", [2, 3])
+def test_binary_needs_only_the_c_library(native_fmus, tmp_path, version):
+    so = _binary(native_fmus[version], tmp_path, version)
+    dyn = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True, check=True).stdout
+    needed = {line.split("[")[1].split("]")[0] for line in dyn.splitlines() if "(NEEDED)" in line}
+    assert needed <= {"libc.so.6", "libm.so.6"}, needed
+    syms = subprocess.run(["readelf", "--dyn-syms", "-W", str(so)], capture_output=True, text=True, check=True).stdout
+    exported = {line.split()[-1] for line in syms.splitlines()
+                if " GLOBAL " in line and " UND " not in line and " FUNC " in line}
+    prefix = f"fmi{version}"
+    assert exported and all(s.startswith(prefix) for s in exported), sorted(exported)  # nothing else leaks out
+
+
+# ------------------------------------------------------------------ same results
+def _hold(eq, params):
+    return make_equations(eq, params).hold_torque(ALPHA_OP)[0]
+
+
+OPEN_LOOP = {
+    # case: (start values, params, torque profile, steps). Profiles as in test_plant_fmu.py; lagrange with
+    # Table 1 leaves the operating point within ~50 ms open loop, paper with Table 1 costs the pythonfmu
+    # plant 48 ms per step at 1e-10 (its 3.9e5 rad/s mode).
+    "eq33": ({"equations": "eq33"}, TABLE_1,
+             lambda k, m: (1e-3 * math.sin(5 * k * 1e-3), 1e-5 * math.cos(3 * k * 1e-3)), 500),
+    "eq33_Iwheel_1e-4": ({"equations": "eq33", "I_wheel": 1e-4}, IW4,
+                         lambda k, m: (1e-3 * math.sin(5 * k * 1e-3), 1e-5 * math.cos(3 * k * 1e-3)), 500),
+    "lagrange": ({"equations": "lagrange"}, TABLE_1,
+                 lambda k, m: (_hold("lagrange", TABLE_1) + 1e-3 * math.sin(2 * math.pi * 20 * k * 1e-3), 1e-10), 30),
+    "lagrange_Iwheel_1e-4": ({"equations": "lagrange", "I_wheel": 1e-4}, IW4,
+                             lambda k, m: (_hold("lagrange", IW4) + 1e-3 * math.sin(2 * math.pi * 20 * k * 1e-3),
+                                           1e-7), 200),
+    "paper": ({"equations": "paper"}, TABLE_1, lambda k, m: (_hold("paper", TABLE_1) + 1e-3, 0.0), 5),
+    "paper_Iwheel_1e-4": ({"equations": "paper", "I_wheel": 1e-4}, IW4,
+                          lambda k, m: (_hold("paper", IW4) + 1e-3 * math.cos(40 * k * 1e-3), 1e-6), 60),
+}
+
+
+@pytest.mark.parametrize("case", list(OPEN_LOOP))
+def test_open_loop_equals_the_pythonfmu_plant_and_the_tight_reference(native_fmus, plant_fmu, case):
+    start, params, profile, n = OPEN_LOOP[case]
+    model = make_equations(start["equations"], params)
+    torques = [profile(k, model) for k in range(n)]
+    nat = run2(native_fmus[2], start, torques)
+    py = run2(plant_fmu, start, torques)
+    # the issue's bound: at tolerance 1e-10 both plants within 1e-9 of each signal's span of each other
+    assert span_error(nat, py).max() <= 1e-9, dict(zip(OUTS, span_error(nat, py)))
+    if n <= 60 or start["equations"] == "eq33":
+        # and near the truth (DOP853 at 1e-13), within the bound the pythonfmu plant is held to
+        # (test_plant_fmu.py). Not 1e-9: with signals of 1e-11 rad the absolute tolerance (1e-3 rtol
+        # per component) dominates, and paper with Table 1 is 1.5e-7 off for both plants
+        ref = held_input_reference(model, [0, 0, ALPHA_OP, 0, 0], torques, 1e-3)
+        assert span_error(nat, ref).max() < 1e-6
+
+
+CLOSED_LOOP = {
+    # case: (plant start values, controller start values, horizon [s]); discrete design on the same model
+    "eq33": ({"equations": "eq33"}, {"equations": "eq33", "law": "lqr"}, 2.0),
+    "lagrange": ({"equations": "lagrange"}, {"equations": "lagrange", "law": "lqr", "design": "discrete"}, 1.0),
+    "lagrange_Iwheel_1e-4": ({"equations": "lagrange", "I_wheel": 1e-4},
+                             {"equations": "lagrange", "I_wheel": 1e-4, "law": "pole_placement",
+                              "design": "discrete"}, 1.0),
+    "paper": ({"equations": "paper"}, {"equations": "paper", "law": "lqr", "design": "discrete"}, 0.02),
+    "paper_Iwheel_1e-4": ({"equations": "paper", "I_wheel": 1e-4},
+                          {"equations": "paper", "I_wheel": 1e-4, "law": "lqr", "design": "discrete"}, 0.2),
+}
+
+
+@pytest.mark.parametrize("case", list(CLOSED_LOOP))
+def test_closed_loop_equals_the_pythonfmu_plant(native_fmu, plant_fmu, controller_fmu, case):
+    pstart, cstart, t_end = CLOSED_LOOP[case]
+    runs = [cosimulate(p, controller_fmu, t_end, plant_start=pstart, controller_start=cstart, tolerance=1e-10)
+            for p in (native_fmu, plant_fmu)]
+    assert all(r.ok for r in runs), [r.message for r in runs]
+    cols = OUTS + ["T_m", "T_s"]
+    got, py = (np.column_stack([r[c] for c in cols]) for r in runs)
+    err = span_error(got, py)
+    if case != "paper":
+        assert err.max() <= 1e-9, dict(zip(cols, err))  # the issue's bound
+        return
+    # paper with Table 1: the step-size sequence of both integrators is chaotic in the last bits of
+    # the input (a 1e-15 change of T_m moves the substeps per step from 31 to 36), and the loop feeds
+    # rounding differences back: the two plants then differ by their integration error, not by 1e-9.
+    # The bound that holds is that error: the disagreement stays below the pythonfmu plant's own
+    # distance from a tight reference (the sampled loop with scipy's DOP853 at 1e-12 per interval).
+    from inpipe.reference import monolithic
+    from inpipe_control import ControllerConfig
+
+    ref_run = monolithic(t_end, 1e-3, params=TABLE_1, equations="paper", rtol=1e-12,
+                         controller=ControllerConfig(law="lqr", design="discrete", equations="paper"))
+    ref = np.column_stack([ref_run[c] for c in cols])
+    py_err = span_error(py, ref)
+    assert err.max() <= py_err.max(), (dict(zip(cols, err)), dict(zip(cols, py_err)))
+    assert span_error(got, ref).max() <= 2 * py_err.max()  # and the native plant is as close to it
+
+
+@pytest.mark.parametrize("case", ["eq33", "lagrange_Iwheel_1e-4", "paper"])
+def test_fmi3_equals_fmi2_bit_for_bit(native_fmus, case):
+    # the same C core compiled with the same flags behind two interfaces
+    start, params, profile, n = OPEN_LOOP[case]
+    torques = [profile(k, make_equations(start["equations"], params)) for k in range(n)]
+    two = run2(native_fmus[2], start, torques, outs=OUTS + ["z_dot", "E_mech"])
+    f3 = Fmi3(native_fmus[3], start)
+    try:
+        three = f3.run(torques, outs=OUTS + ["z_dot", "E_mech"])
+    finally:
+        f3.free()
+    assert np.array_equal(two, three)
+
+
+def test_regression_references_pass(native_fmu):
+    rep = regress(native_fmu)
+    assert rep.ok, "\n".join(rep.lines())
+    assert len(rep.cases) >= 3
+
+
+# ------------------------------------------------------------------ any step size
+@pytest.mark.parametrize("params,h", [(TABLE_1, 0.05), (IW4, 0.05), (IW4, 1.0)])
+def test_paper_model_takes_long_communication_steps(native_fmu, params, h):
+    # the stiff modes (3.9e5 rad/s with Table 1, 1.2e4 rad/s with I_wheel = 1e-4) resolved over steps of
+    # 50 ms and 1 s (the substep budget grows with the step): one long step against 1 ms steps
+    start = {"equations": "paper", "I_wheel": params.I_wheel}
+    Tm = _hold("paper", params) + 1e-3
+    n = round(h / 1e-3)
+    rtol = 1e-10
+    one = run2(native_fmu, start, [(Tm, 0.0)], h=h, tolerance=rtol)[-1]
+    many = run2(native_fmu, start, [(Tm, 0.0)] * n, tolerance=rtol)[-1]
+    # both are error-controlled per substep at atol + rtol |y| (atol = 1e-3 rtol); over the thousands of
+    # substeps of a long step the global error grows to a few hundred of those units
+    assert np.all(np.abs(one - many) <= 1e3 * (1e-3 * rtol + rtol * np.abs(many))), (one, many)
+
+
+def test_paper_long_step_against_the_tight_reference(native_fmu):
+    model = make_equations("paper", IW4)
+    torques = [(model.hold_torque(ALPHA_OP)[0] + 1e-4, 0.0)] * 2
+    got = run2(native_fmu, {"equations": "paper", "I_wheel": 1e-4}, torques, h=0.05, tolerance=1e-10)
+    ref = held_input_reference(model, [0, 0, ALPHA_OP, 0, 0], torques, 0.05)
+    assert span_error(got, ref).max() < 1e-7
+
+
+# ------------------------------------------------------------------ bad input and the calling sequence
+def _slave(fmu, **start):
+    return Slave(fmu, "plant", start_values=start or {"equations": "lagrange"}, tolerance=1e-8)
+
+
+@pytest.mark.parametrize("Tm,Ts,what", [(float("nan"), 0.0, "T_m = nan"), (0.0, float("inf"), "T_s = inf"),
+                                        (float("-inf"), 0.0, "T_m = -inf")])
+def test_non_finite_torque_discards_the_step_with_message(native_fmu, Tm, Ts, what):
+    with _slave(native_fmu) as s:
+        s.set_real(s.vr(["T_m", "T_s"]), [Tm, Ts])
+        with pytest.raises(FmuError, match=what):
+            s.do_step(0.0, 1e-3)
+        assert s._fmu.getBooleanStatus(fmi2Terminated)  # the plant asks the master to stop
+        assert s.get_real(s.vr(["alpha"])) == [ALPHA_OP]  # still at the start of the step, no NaN written
+
+
+@pytest.mark.parametrize("t,h,what", [(0.0, 0.0, "communication step size = 0"),
+                                      (0.0, -1e-3, "communication step size = -0.001"),
+                                      (0.0, float("nan"), "communication step size = nan"),
+                                      (0.5, 1e-3, "doStep at t = 0.5 s but the plant is at t = 0 s")])
+def test_bad_step_requests_are_errors_that_change_nothing(native_fmu, t, h, what):
+    with _slave(native_fmu, equations="eq33") as s:
+        with pytest.raises(FmuError, match=what):
+            s.do_step(t, h)
+        s.do_step(0.0, 1e-3)  # an illegal call, refused: the FMU goes on where it was
+
+
+def test_alpha_reaching_90_deg_reports_time_and_state_and_stays_put(native_fmu):
+    with _slave(native_fmu) as s:
+        s.set_real(s.vr(["T_m", "T_s"]), [0.0, 1e-6])
+        state = s.get_state()
+        with pytest.raises(FmuError) as ei:
+            for k in range(1000):
+                before = s.get_real(s.vr(OUTS))
+                s.do_step(k * 1e-3, 1e-3)
+        msg = str(ei.value)
+        assert "alpha_max" in msg and "at t = " in msg and "state (phi, phi_dot, alpha, alpha_dot, z)" in msg
+        assert s.get_real(s.vr(OUTS)) == before  # at the start of the failed step
+        with pytest.raises(FmuError, match="may not be called in state Step Failed"):
+            s.do_step(k * 1e-3, 1e-3)
+        s.set_state(state)  # a saved state brings it back
+        s.do_step(0.0, 1e-3)
+        s.free_state(state)
+
+
+@pytest.mark.parametrize("start,name", [({"M_hull": -1.0}, "M_hull = -1"), ({"I_wheel": -2e-8}, "I_wheel"),
+                                        ({"n_wheels": 0}, "n_wheels = 0"), ({"mu": -0.2}, "mu = -0.2"),
+                                        ({"F_N": float("nan")}, "F_N = nan: expected a finite number"),
+                                        ({"equations": "newton"}, "equations = 'newton'"),
+                                        ({"integrator": "bogus"}, "integrator = 'bogus'"),
+                                        ({"alpha_max": 1.6}, "alpha_max = 1.6"),
+                                        ({"alpha_0": 1.6}, "alpha_0")])
+def test_bad_parameters_rejected_at_initialization(native_fmu, start, name):
+    with pytest.raises(FmuError, match="fmi2ExitInitializationMode") as ei:
+        Slave(native_fmu, "plant", start_values=start)
+    assert name in str(ei.value)
+
+
+def test_bad_tolerance_is_refused(native_fmu):
+    with pytest.raises(FmuError, match="tolerance = 2: expected 0 < tolerance < 1"):
+        Slave(native_fmu, "plant", tolerance=2.0)
+
+
+def test_illegal_calls_are_errors_with_messages(native_fmu):
+    with _slave(native_fmu, equations="eq33") as s:
+        f = s._fmu
+        cases = [
+            (lambda: f.setReal([99999], [1.0]), "value reference 99999 is not a variable of this FMU"),
+            (lambda: f.setReal(s.vr(["equations"]), [1.0]), "is equations, a String, not a Real"),
+            (lambda: f.getReal(s.vr(["n_wheels"])), "is n_wheels, a Integer, not a Real"),
+            (lambda: f.setReal(s.vr(["phi"]), [1.0]), "phi is an output: it cannot be set"),
+            (lambda: f.setReal(s.vr(["m_wheel"]), [0.5]), "m_wheel is a fixed parameter"),
+            (lambda: f.setString(s.vr(["equations"]), ["paper"]), "equations is a fixed parameter"),
+            (lambda: f.getBoolean([0]), "this FMU has no variable of this type"),
+        ]
+        for call, msg in cases:
+            s.log.records.clear()
+            with pytest.raises(Exception):
+                call()
+            assert any(msg in r.message for r in s.log.records), (msg, [r.message for r in s.log.records])
+        assert s.get_real(s.vr(["m_wheel"])) == [0.01]  # the refused set changed nothing
+        f.terminate()
+        s.log.records.clear()
+        with pytest.raises(Exception):
+            f.doStep(0.0, 1e-3)
+        assert any("fmi2DoStep may not be called in state Terminated" in r.message for r in s.log.records)
+        s._fmu = None
+        f.freeInstance()
+
+
+def test_reset_returns_to_the_start_values(native_fmu):
+    with _slave(native_fmu, equations="eq33", m_wheel=0.02) as s:
+        s.set_real(s.vr(["T_m"]), [0.01])
+        s.do_step(0.0, 1e-3)
+        f = s._fmu
+        f.reset()
+        f.setupExperiment(tolerance=1e-8, startTime=0.0)
+        f.enterInitializationMode()
+        assert f.getReal(s.vr(["m_wheel", "phi_dot"])) == [0.01, 0.0]
+        f.exitInitializationMode()
+
+
+# ------------------------------------------------------------------ FMU states
+def test_rollback_and_serialized_states_are_bit_identical(native_fmu):
+    with _slave(native_fmu, equations="paper", I_wheel=1e-4) as s:
+        vin, vout = s.vr(["T_m", "T_s"]), s.vr(OUTS + ["z_dot", "E_mech"])
+        Tm0 = _hold("paper", IW4)
+        for k in range(10):
+            s.set_real(vin, [Tm0 + 1e-3, 0.0])
+            s.do_step(k * 1e-3, 1e-3)
+        state = s.get_state()
+        blob = s._fmu.serializeFMUstate(state)
+        runs = []
+        for restore in (lambda: s.set_state(state), lambda: s.set_state(s._fmu.deSerializeFMUstate(blob))):
+            restore()
+            for k in range(10, 20):
+                s.set_real(vin, [Tm0 - 1e-3, 1e-7])
+                s.do_step(k * 1e-3, 1e-3)
+            runs.append(s.get_real(vout))
+        s.free_state(state)
+    assert runs[0] == runs[1]
+
+
+def _serialized(fmu_path, **start):
+    with _slave(fmu_path, **start) as s:
+        s.set_real(s.vr(["T_m"]), [1e-4])
+        s.do_step(0.0, 1e-3)
+        st = s.get_state()
+        blob = bytes(s._fmu.serializeFMUstate(st))
+        s.free_state(st)
+    return blob
+
+
+def _fnv1a(data: bytes) -> int:
+    """FNV-1a 64, the checksum of the state format (inpipe_fmu.c)."""
+    h = 1469598103934665603
+    for b in data:
+        h = ((h ^ b) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _poison(blob: bytes, offset_from_end: int, value: float) -> bytes:
+    """Overwrite a double of the payload and fix the checksum: an attacker who knows the format."""
+    b = bytearray(blob)
+    struct.pack_into("<d", b, len(b) - offset_from_end, value)
+    struct.pack_into("<Q", b, 24, _fnv1a(bytes(b[32:])))
+    return bytes(b)
+
+
+def test_garbage_and_poisoned_states_are_refused_and_change_nothing(native_fmu, controller_fmu):
+    good = _serialized(native_fmu, equations="eq33")
+    flipped = bytearray(good)
+    flipped[100] ^= 0xFF
+    # the payload ends with t, y[5], T_m, T_s, h (9 doubles): y[0] = phi is 8 doubles from the end
+    cases = [(b"", "0 bytes, but a state of this FMU has"), (good[:-8], "bytes, but a state of this FMU has"),
+             (b"\0" * len(good), "not a state of this FMU"), (bytes(flipped), "checksum mismatch"),
+             (_poison(good, 8 * 8, float("nan")), "y[0] = nan: expected a finite number"),
+             (_poison(good, 9 * 8, float("nan")), "time nan s"),
+             (_poison(good, 6 * 8, 1.6), "|alpha| = 1.6 rad is not below alpha_max")]
+    with _slave(native_fmu, equations="eq33") as s:
+        s.set_real(s.vr(["T_m"]), [2e-4])
+        s.do_step(0.0, 1e-3)
+        before = s.get_real(s.vr(OUTS))
+        for blob, msg in cases:
+            s.log.records.clear()
+            with pytest.raises(Exception):
+                s.set_state(s._fmu.deSerializeFMUstate(blob))
+            assert any(msg in r.message for r in s.log.records), (msg, s.log.records)
+            assert s.get_real(s.vr(OUTS)) == before
+        s.do_step(1e-3, 1e-3)  # and it goes on
+
+
+def test_a_state_carries_its_parameters_whole(native_fmu):
+    blob_a = _serialized(native_fmu, equations="lagrange", m_wheel=0.02, I_wheel=1e-4)
+    with _slave(native_fmu, equations="lagrange", I_wheel=1e-4) as b:
+        b.set_state(b._fmu.deSerializeFMUstate(blob_a))
+        assert b.get_values(["m_wheel"]) == {"m_wheel": 0.02}
+        b.set_real(b.vr(["T_m"]), [1e-4])
+        b.do_step(1e-3, 1e-3)
+        got = b.get_real(b.vr(OUTS))
+    with _slave(native_fmu, equations="lagrange", m_wheel=0.02, I_wheel=1e-4) as a:
+        a.set_real(a.vr(["T_m"]), [1e-4])
+        a.do_step(0.0, 1e-3)
+        a.do_step(1e-3, 1e-3)
+        assert a.get_real(a.vr(OUTS)) == got  # B integrates with A's parameters: applied whole, not half
+
+
+def test_two_instances_are_independent(native_fmu):
+    torques = [(1e-3, 1e-6)] * 20
+    alone_a = run2(native_fmu, {"equations": "eq33"}, torques)
+    alone_b = run2(native_fmu, {"equations": "lagrange", "mu": 0.3, "I_wheel": 1e-4}, torques)
+    a = Slave(native_fmu, "a", start_values={"equations": "eq33"}, tolerance=1e-10)
+    b = Slave(native_fmu, "b", start_values={"equations": "lagrange", "mu": 0.3, "I_wheel": 1e-4}, tolerance=1e-10)
+    try:
+        ra, rb = [a.get_real(a.vr(OUTS))], [b.get_real(b.vr(OUTS))]
+        for k, (Tm, Ts) in enumerate(torques):
+            for s, rows in ((a, ra), (b, rb)):
+                s.set_real(s.vr(["T_m", "T_s"]), [Tm, Ts])
+                s.do_step(k * 1e-3, 1e-3)
+                rows.append(s.get_real(s.vr(OUTS)))
+    finally:
+        a.free()
+        b.free()
+    assert np.array_equal(np.array(ra), alone_a) and np.array_equal(np.array(rb), alone_b)
+
+
+def test_fmi3_bad_input_and_state_round_trip(native_fmus):
+    f3 = Fmi3(native_fmus[3], {"equations": "eq33"})
+    try:
+        fmu = f3.fmu
+        with pytest.raises(Exception):
+            fmu.setFloat64([99999], [1.0])
+        assert any("value reference 99999" in m for m in f3.log)
+        assert fmu.getFloat64(f3.vr(["phi"]) + [len(VARIABLES)])[1] == 0.0  # the independent variable time
+        fmu.setFloat64(f3.vr(["T_m"]), [1e-3])
+        fmu.doStep(0.0, 1e-3)
+        st = fmu.getFMUState()
+        blob = fmu.serializeFMUState(st)
+        fmu.doStep(1e-3, 1e-3)
+        a = fmu.getFloat64(f3.vr(OUTS))
+        fmu.setFMUState(fmu.deserializeFMUState(blob))
+        fmu.doStep(1e-3, 1e-3)
+        assert fmu.getFloat64(f3.vr(OUTS)) == a
+        fmu.setFloat64(f3.vr(["T_m"]), [float("nan")])
+        with pytest.raises(Exception):
+            fmu.doStep(2e-3, 1e-3)
+        assert any("T_m = nan" in m for m in f3.log)
+        fmu.setFMUState(st)
+        fmu.freeFMUState(st)
+    finally:
+        f3.free()

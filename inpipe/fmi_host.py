@@ -30,6 +30,20 @@ _EXTRACTED: dict = {}
 _EXTRACT_ROOT = None
 
 
+_MODEL_DESCRIPTIONS: dict = {}
+
+
+def model_description(path):
+    """fmpy's ``read_model_description`` of an FMU file, parsed once per (path, size, mtime)."""
+    path = Path(path)
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    md = _MODEL_DESCRIPTIONS.get(key)
+    if md is None:
+        md = _MODEL_DESCRIPTIONS[key] = read_model_description(str(path))
+    return md
+
+
 def _extracted(path: Path) -> str:
     global _EXTRACT_ROOT
     st = path.stat()
@@ -143,7 +157,7 @@ class Slave:
                  echo_log=False, ignore_unknown=False):
         self.path = Path(path)
         self.instance_name = instance_name
-        self.md = read_model_description(str(self.path))
+        self.md = model_description(self.path)
         self.vars = {v.name: v for v in self.md.modelVariables}
         #: start values this FMU does not have, skipped because ``ignore_unknown`` was given
         self.ignored = sorted(n for n in (start_values or {}) if n not in self.vars) if ignore_unknown else []

@@ -98,7 +98,7 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
                tolerance: Optional[float] = 1e-8, disturbance: Optional[Callable] = None,
                coupling: str = "gauss-seidel", csv_path=None, progress: bool = False,
                plant_outputs=PLANT_OUTPUTS, ignore_unknown_start: bool = False,
-               limits: Optional[dict] = None) -> CosimResult:
+               limits: Optional[dict] = None, controller_outputs: Optional[tuple] = None) -> CosimResult:
     """Run the closed loop from t0 to t_end with a fixed communication step.
 
     Parameters
@@ -123,6 +123,10 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
     ignore_unknown_start : bool
         Skip start values an FMU does not have (a third-party FMU with only the interface
         variables); the skipped names are in ``result.meta["ignored_start_values"]``.
+    controller_outputs : sequence of str or None
+        The controller outputs besides the torques to record as ``controller.NAME`` columns
+        (default: all of them). Each one is read from the FMU at every step, so a run that needs none
+        (a sweep's) passes ``()``.
     limits : dict or None
         ``{plant output: bound}``: stop the run (``ok = False``, a message naming the output, its
         value and the bound) at the first communication point where |output| > bound, or the
@@ -153,7 +157,8 @@ def cosimulate(plant_fmu, controller_fmu, t_end: float, step: float = 1e-3, *, t
         controller = _controller_after_plant(controller_fmu, plant, controller_start, tolerance, t0,
                                              ignore_unknown_start)
         extra = [v.name for v in controller.md.modelVariables
-                 if v.causality == "output" and v.name not in TORQUES]
+                 if v.causality == "output" and v.name not in TORQUES
+                 and (controller_outputs is None or v.name in controller_outputs)]
         names = ["time", *plant_outputs, *TORQUES, *(f"d_{n}" for n in TORQUES)] + [
             f"controller.{n}" for n in extra]
         # hot loop: one direct FMI call each (fmi_host.RealPort); a failing call raises, mapped below

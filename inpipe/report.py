@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import threading
 import time
 from pathlib import Path
 from typing import Optional
@@ -237,24 +238,69 @@ def make_report(plant_fmu, controller_fmu, out_dir, t_scale: float = 1.0, names=
     sums, figs, timing = {}, {}, {}
     fmus = (Path(plant_fmu), Path(controller_fmu))
     path = out / "report.md"
+    args = (S, out, sums, figs, plant_fmu, controller_fmu, progress, t_scale, grid_phi, grid_dalpha, robustness,
+            executor)
+    background = _start_sweeps(names, workers, scheduler, dask, args, progress)
     for k, n in enumerate(names):
         t = time.perf_counter()
         try:
-            _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_scale, grid_phi, grid_dalpha,
-                         robustness, executor)
+            if n in background:
+                timing[n] = background[n].result()  # ran beside the scenarios; raises what it raised
+                _figures(n, *args[:4], robustness)
+            else:
+                _run_section(n, *args)
+                timing[n] = time.perf_counter() - t
         except BaseException as e:  # keep what the earlier sections measured, then let the error go on
             why = "interrupted" if isinstance(e, KeyboardInterrupt) else f"{type(e).__name__}: {e}"
             _write(path, S, sums, figs, timing, t_scale, out, incomplete=(n, why, names[k + 1:]), fmus=fmus)
             raise
-        timing[n] = time.perf_counter() - t
         if k + 1 < len(names):  # a report of the sections so far, replaced as each one ends
             _write(path, S, sums, figs, timing, t_scale, out, incomplete=(None, None, names[k + 1:]), fmus=fmus)
     _write(path, S, sums, figs, timing, t_scale, out, fmus=fmus)
     return path
 
 
+#: sections that run as sweeps, in processes of their own
+SWEEP_SECTIONS = ("domain", "robustness")
+
+
+def _start_sweeps(names, workers, scheduler, dask, args, progress) -> dict:
+    """Start the sweep sections in one background thread when scenario sections are also asked for.
+
+    The scenarios run in this process and the sweeps in their runner processes, so running both at
+    once keeps the machine's cores busy: the scenarios are serial, and a sweep leaves cores idle
+    while its last runs finish. Returns ``{section: Future}`` (each future's result is the section's
+    wall time); empty when nothing would overlap (no scenario section, or a serial sweep).
+    """
+    sweeps = [n for n in names if n in SWEEP_SECTIONS]
+    if not sweeps or len(sweeps) == len(names) or (workers == 1 and scheduler is None and not dask):
+        return {}
+    from concurrent.futures import Future
+
+    futures = {n: Future() for n in sweeps}
+
+    def work():
+        for n in sweeps:
+            t = time.perf_counter()
+            try:
+                _run_section(n, *args[:6], False, *args[7:], figures=False)
+            except BaseException as e:
+                futures[n].set_exception(e)
+                for m in sweeps[sweeps.index(n) + 1:]:
+                    futures[m].set_exception(RuntimeError(f"not run: section {n} failed before it"))
+                return
+            futures[n].set_result(time.perf_counter() - t)
+            if progress:
+                print(f"sweep {n}: done in {time.perf_counter() - t:.1f} s (beside the scenarios)", flush=True)
+
+    if progress:
+        print(f"sweeps {', '.join(sweeps)}: started beside the scenarios", flush=True)
+    threading.Thread(target=work, name="inpipe-report-sweeps", daemon=True).start()
+    return futures
+
+
 def _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_scale, grid_phi, grid_dalpha,
-                 robustness, executor):
+                 robustness, executor, figures=True):
     from .scenarios import run_scenario
     from .sweep import domain_sweep, sweep
 
@@ -263,18 +309,34 @@ def _run_section(n, S, out, sums, figs, plant_fmu, controller_fmu, progress, t_s
             print(f"sweep domain: {len(S[n].runs)} ramp runs and a {len(grid_phi)} x {len(grid_dalpha)} grid "
                   f"per run ...", flush=True)
         sums[n] = domain_sweep(plant_fmu, controller_fmu, out / n, t_scale=t_scale, grid_phi=grid_phi,
-                               grid_dalpha=grid_dalpha, progress=progress, **executor)
-        figs[n] = fig_tracking(sums[n], S[n], out, "domain_tracking") + fig_basin(sums[n], out)
+                               grid_dalpha=grid_dalpha, progress=progress, plots=figures, **executor)
     elif n == "robustness":
         if progress:
             print(f"sweep robustness: {robustness['samples']} samples per law and variant ...", flush=True)
-        sums[n] = sweep(robustness, plant_fmu, controller_fmu, out / n, progress=progress, restart=True, **executor)
-        figs[n] = [Path(sums[n]["files"]["plot"])]
+        sums[n] = sweep(robustness, plant_fmu, controller_fmu, out / n, progress=progress, restart=True,
+                        plots=figures, **executor)
     else:
         if progress:
             print(f"scenario {n}: {len(S[n].runs)} runs ...", flush=True)
         sums[n] = run_scenario(S[n], plant_fmu, controller_fmu, out, progress=progress)
-        figs[n] = fig_obstacle(sums[n], out) if n == "obstacle" else fig_tracking(sums[n], S[n], out, n)
+    if figures:
+        _figures(n, S, out, sums, figs, robustness)
+
+
+def _figures(n, S, out, sums, figs, robustness) -> None:
+    """The figures of section ``n`` (matplotlib: in the main thread only)."""
+    if n == "domain":
+        figs[n] = fig_tracking(sums[n], S[n], out, "domain_tracking") + fig_basin(sums[n], out)
+    elif n == "robustness":
+        if "plot" not in sums[n]["files"]:  # the sweep ran in the background, without its figure
+            from .sweep import draw_plot, rows_of
+
+            draw_plot(robustness, sums[n], rows_of(robustness, out / n), out / n)
+        figs[n] = [Path(sums[n]["files"]["plot"])]
+    elif n == "obstacle":
+        figs[n] = fig_obstacle(sums[n], out)
+    else:
+        figs[n] = fig_tracking(sums[n], S[n], out, n)
 
 
 def _write(path, S, sums, figs, timing, t_scale, out, incomplete=None, fmus=None):

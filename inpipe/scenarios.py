@@ -187,11 +187,13 @@ def scenarios(t_scale: float = 1.0) -> dict:
 THIRD_PARTY = {"ignore_unknown_start": False}
 
 
-def run_one(run: Run, plant_fmu, controller_fmu, csv_path=None, progress=False) -> CosimResult:
+def run_one(run: Run, plant_fmu, controller_fmu, csv_path=None, progress=False,
+            controller_outputs=None) -> CosimResult:
     return cosimulate(plant_fmu, controller_fmu, run.t_end, run.step, plant_start=run.plant_start(),
                       controller_start=run.controller_start(), tolerance=run.tolerance,
                       disturbance=run.disturbance, csv_path=csv_path, progress=progress,
-                      ignore_unknown_start=THIRD_PARTY["ignore_unknown_start"], limits=dict(run.limits))
+                      ignore_unknown_start=THIRD_PARTY["ignore_unknown_start"], limits=dict(run.limits),
+                      controller_outputs=controller_outputs)
 
 
 def _slug(s: str) -> str:

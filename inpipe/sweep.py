@@ -455,7 +455,7 @@ def evaluate(task: dict, plant_fmu, controller_fmu, out_dir=None) -> dict:
     csv_path = None
     if task.get("csv") and out_dir is not None:
         csv_path = Path(out_dir) / task["csv"]
-    r = run_one(run, plant_fmu, controller_fmu, csv_path=csv_path)
+    r = run_one(run, plant_fmu, controller_fmu, csv_path=csv_path, controller_outputs=())
     n = int(r.data.shape[0])
     loss = loss_of_tracking(run, r, task["e_alpha_max"], task["e_phi_max"])
     m = run_metrics(run, r)
@@ -715,14 +715,51 @@ def _runner_main() -> None:
     for m in _PRELOAD:
         importlib.import_module(m)
     _send_msg(reply, "ready")
-    while True:
-        req = _recv_msg(0)
-        if req is None:
-            return
-        out = _fork_run(*req)
-        if out is None:
-            return
-        _send_msg(reply, out)
+    warm = set()
+    try:
+        while True:
+            req = _recv_msg(0)
+            if req is None:
+                return
+            fmus = (req[1], req[2])
+            if fmus not in warm:
+                _warm_fmus(*fmus)
+                warm.add(fmus)
+            out = _fork_run(*req)
+            if out is None:
+                return
+            _send_msg(reply, out)
+    finally:
+        # End without the interpreter's exit: a pythonfmu 0.7 binary loaded here writes freed memory in
+        # its exit-time destructor, which can abort the process noisily after the sweep is done.
+        from . import fmi_host
+
+        if fmi_host._EXTRACT_ROOT is not None:
+            shutil.rmtree(fmi_host._EXTRACT_ROOT, ignore_errors=True)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
+
+
+def _warm_fmus(plant_fmu, controller_fmu) -> None:
+    """In the runner, before its first fork for these FMUs: extract both once and load them.
+
+    Every forked run then finds the extraction (``fmi_host`` caches it by path), the shared
+    libraries loaded and a pythonfmu FMU's Python modules imported and compiled, instead of paying
+    for that itself (about 0.09 s per run, more than a 5 s grid run's simulation). The extraction
+    lives in a directory named after this runner, so that stale-directory cleanup removes it if the
+    runner is killed. A failure here is ignored: the run itself then meets it and reports it.
+    """
+    from . import fmi_host
+
+    if fmi_host._EXTRACT_ROOT is None:
+        fmi_host._EXTRACT_ROOT = tempfile.mkdtemp(prefix=f"{RUN_DIR_PREFIX}{os.getpid()}-fmus-")
+    for fmu in (plant_fmu, controller_fmu):
+        try:
+            with fmi_host.Slave(fmu, "warm-up"):
+                pass
+        except Exception:
+            pass
 
 
 class Runner:
@@ -1516,20 +1553,38 @@ def sweep(spec: dict, plant_fmu, controller_fmu, out_dir, *, workers: Optional[i
     summary["executor"] = {"name": ex.name, "window": ex.window, "n_run_now": n_todo, "wall_time_s": wall,
                            "restarted_because": restarted}
     files = {"rows": str(out / ROWS_FILE), "csv": str(write_csv(rows, out / "runs.csv"))}
-    if plots:
-        if spec["kind"] == "domain":
-            files["plot"] = str(plot_domain(summary, out / "domain.png"))
-        else:
-            files["plot"] = str(plot_robustness(summary, rows, out / "robustness.png"))
     summary["files"] = files
+    if plots:
+        draw_plot(spec, summary, rows, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def draw_plot(spec: dict, summary: dict, rows: list, out_dir) -> Path:
+    """Draw the sweep's figure (``domain.png`` or ``robustness.png`` in ``out_dir``); sets ``files["plot"]``.
+
+    :func:`sweep` calls it unless ``plots=False``; a caller running a sweep outside the main
+    thread (matplotlib's pyplot is not thread-safe) calls it afterwards, with :func:`rows_of`.
+    """
+    out = Path(out_dir)
+    if spec["kind"] == "domain":
+        path = plot_domain(summary, out / "domain.png")
+    else:
+        path = plot_robustness(summary, rows, out / "robustness.png")
+    summary.setdefault("files", {})["plot"] = str(path)
+    return path
+
+
+def rows_of(spec: dict, out_dir) -> list:
+    """The latest row of each of the spec's tasks recorded in ``out_dir``, in task order."""
+    latest = _latest(read_rows(out_dir))
+    return [latest[t["id"]] for t in make_tasks(spec) if t["id"] in latest]
 
 
 def domain_sweep(plant_fmu, controller_fmu, out_dir, *, t_scale: float = 1.0, grid_phi=None, grid_dalpha=None,
                  grid_t_end=None, laws=LAWS, variants=tuple(VARIANTS), workers: Optional[int] = None,
                  scheduler: Optional[str] = None, dask: bool = False, timeout: Optional[float] = 600.0,
-                 progress: bool = True, results: bool = True, restart: bool = True) -> dict:
+                 progress: bool = True, results: bool = True, restart: bool = True, plots: bool = True) -> dict:
     """The domain-of-attraction sweep in the shape of the "domain" scenario's summary (for the report).
 
     Runs the scenario's four ramp runs (LQR and pole placement, Table 1 and I_wheel = 1e-4, horizon
@@ -1568,7 +1623,7 @@ def domain_sweep(plant_fmu, controller_fmu, out_dir, *, t_scale: float = 1.0, gr
     spec = domain_spec(laws=laws, variants=variants, grid_phi=grid_phi, grid_dalpha=grid_dalpha, t_end=grid_t_end,
                        t_scale=t_scale, save_ramp_csv=results)
     s = sweep(spec, plant_fmu, controller_fmu, out_dir, workers=workers, scheduler=scheduler, dask=dask,
-              timeout=timeout, progress=progress, restart=restart)
+              timeout=timeout, progress=progress, restart=restart, plots=plots)
     rows = _latest(read_rows(out_dir))
     out = {"scenario": "domain", "basin": {}, "loss_of_tracking": {}, "metrics": {}, "runs": {}, "sweep": s}
     if results:

@@ -37,7 +37,7 @@
 #endif
 #if defined(__GNUC__)
 #define KERNEL static inline __attribute__((always_inline))
-#define UNROLL _Pragma("GCC unroll 8")
+#define UNROLL _Pragma("GCC unroll 4")
 #else
 #define KERNEL static inline
 #define UNROLL

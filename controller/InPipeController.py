@@ -26,6 +26,8 @@ from inpipe_model import ALPHA_OP, PARAMETER_INFO, TABLE_1, ParameterError, Para
 _T1 = TABLE_1.as_dict()
 _STATE = (("phi", "rad", "x1: hull rotation angle"), ("phi_dot", "rad/s", "x2: hull rotation rate"),
           ("alpha", "rad", "x3: wheel (steering) angle"), ("alpha_dot", "rad/s", "x4: wheel angle rate"))
+#: (estimate, reference) output names per state, for the per-sample publishing
+_OUTPUT_NAMES = tuple((f"{n}_hat", f"{n}_d") for n, _, _ in _STATE)
 _X0 = {"phi": 0.0, "phi_dot": 0.0, "alpha": ALPHA_OP, "alpha_dot": 0.0}
 #: units of the gain entries: K_i1, K_i3 act on angles, K_i2, K_i4 on rates
 _K_UNITS = ("N.m/rad", "N.m.s/rad", "N.m/rad", "N.m.s/rad")
@@ -229,6 +231,6 @@ class InPipeController(Fmi2Slave):
 
     def _publish(self, u, x_hat, x_ref):
         self.T_m, self.T_s = float(u[0]), float(u[1])
-        for (n, _, _), xh, xr in zip(_STATE, x_hat, x_ref):
-            setattr(self, f"{n}_hat", float(xh))
-            setattr(self, f"{n}_d", float(xr))
+        for (hat, d), xh, xr in zip(_OUTPUT_NAMES, x_hat, x_ref):  # once per sample: names made once
+            setattr(self, hat, float(xh))
+            setattr(self, d, float(xr))

@@ -148,5 +148,6 @@ def build_all(out_dir: Path | str = REPO / "build", names=None) -> list:
             print(f"inpipe build: {e}; the native plant FMUs were not built (the pythonfmu FMUs were)",
                   file=sys.stderr)
             native = []
-        paths += build_native_fmus(out_dir, [NATIVE[n] for n in native])
+        if native:
+            paths += build_native_fmus(out_dir, [NATIVE[n] for n in native])
     return paths

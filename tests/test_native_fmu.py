@@ -503,3 +503,38 @@ def test_fmi3_bad_input_and_state_round_trip(native_fmus):
         fmu.freeFMUState(st)
     finally:
         f3.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_sources_rebuild_the_binary(native_fmus, tmp_path, version):
+    # what another platform's tool does with sources/: compile every file there (docs/using-the-fmus.md)
+    from inpipe_native.build import find_compiler, fmi_headers
+
+    d = tmp_path / "fmu"
+    with zipfile.ZipFile(native_fmus[version]) as z:
+        z.extractall(d)
+    so = d / ("binaries/linux64" if version == 2 else "binaries/x86_64-linux") / "InPipePlant_native.so"
+    so.unlink()
+    srcs = sorted(str(p) for p in (d / "sources").glob("*.c"))
+    subprocess.run([find_compiler(), "-std=c99", "-O2", "-shared", "-fPIC", f"-I{fmi_headers()}", *srcs, "-o", str(so),
+                    "-lm"], check=True, capture_output=True, text=True, cwd=d / "sources")
+    rebuilt = tmp_path / f"rebuilt{version}.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for p in sorted(d.rglob("*")):
+            if p.is_file():
+                z.write(p, p.relative_to(d).as_posix())
+    torques = [(1e-3, 1e-6)] * 20
+    if version == 2:
+        got, ref = run2(rebuilt, {"equations": "lagrange", "I_wheel": 1e-4}, torques), \
+            run2(native_fmus[2], {"equations": "lagrange", "I_wheel": 1e-4}, torques)
+    else:
+        a, b = Fmi3(rebuilt, {"equations": "lagrange", "I_wheel": 1e-4}), \
+            Fmi3(native_fmus[3], {"equations": "lagrange", "I_wheel": 1e-4})
+        try:
+            got, ref = a.run(torques), b.run(torques)
+        finally:
+            a.free()
+            b.free()
+    # the build flags differ (no -fvisibility=hidden, the optimizer may contract differently): equal to
+    # rounding, not bit for bit
+    assert np.allclose(got, ref, rtol=1e-12, atol=1e-15)

@@ -1,4 +1,4 @@
-"""A thin host for FMI 2.0 Co-Simulation FMUs on top of fmpy.
+"""A thin host for FMI 2.0 and FMI 3.0 Co-Simulation FMUs on top of fmpy.
 
 One call per FMI function, variables addressed by name, and the FMU's log
 kept per instance so that a failure can be reported with the FMU's own message.
@@ -6,6 +6,7 @@ kept per instance so that a failure can be reported with the FMU's own message.
 from __future__ import annotations
 
 import atexit
+import ctypes
 import shutil
 import tempfile
 from ctypes import byref
@@ -17,6 +18,13 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 from fmpy import calloc, free
+from fmpy.fmi3 import FMU3Slave
+
+#: fmpy's setter and getter of each variable type, FMI 2.0 and FMI 3.0 (the types this host sets)
+_SETTERS = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean", "String": "setString",
+            "Float64": "setFloat64", "Int32": "setInt32"}
+_GETTERS = {k: "g" + v[1:] for k, v in _SETTERS.items()}
+_CONVERT = {"Real": float, "Float64": float, "Integer": int, "Int32": int, "Boolean": bool, "String": str}
 
 _STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 
@@ -113,22 +121,25 @@ class RealPort:
         fmu = slave._fmu
         n = len(names)
         self.names = list(names)
-        self._n = n
         self._vr = (fmi2ValueReference * n)(*slave.vr(names))
         self._buf = (fmi2Real * n)()
-        self._c = fmu.component
-        self._fname = "fmi2SetReal" if setting else "fmi2GetReal"
+        if slave.fmi3:  # fmi3{Get,Set}Float64(instance, vr, nvr, values, nValues)
+            self._fname = "fmi3SetFloat64" if setting else "fmi3GetFloat64"
+            self._args = (fmu.component, self._vr, n, self._buf, n)
+        else:
+            self._fname = "fmi2SetReal" if setting else "fmi2GetReal"
+            self._args = (fmu.component, self._vr, n, self._buf)
         self._f = fmu._functions[self._fname]
 
     def get(self) -> list:
-        status = self._f(self._c, self._vr, self._n, self._buf)
+        status = self._f(*self._args)
         if status > 1:
             raise FmiStatus(self._fname, status)
         return self._buf[:]
 
     def set(self, values) -> None:
         self._buf[:] = values
-        status = self._f(self._c, self._vr, self._n, self._buf)
+        status = self._f(*self._args)
         if status > 1:
             raise FmiStatus(self._fname, status)
 
@@ -166,29 +177,46 @@ class Slave:
         self.log = FmuLog(echo=echo_log)
         self._unzip = _extracted(self.path)
         self._fmu = None
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self.log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        #: an FMI 3.0 FMU (else 2.0)
+        self.fmi3 = str(self.md.fmiVersion).startswith("3")
+        if self.md.coSimulation is None:
+            raise FmuError(f"{self.path.name} is not a Co-Simulation FMU (no <CoSimulation> in its model description)")
+        v = "fmi3" if self.fmi3 else "fmi2"
         try:
-            from fmpy.logging import addLoggerProxy
+            if self.fmi3:
+                self._fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self._unzip,
+                                      modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+                self._call("fmi3InstantiateCoSimulation", self._fmu.instantiate, loggingOn=True,
+                           logMessage=self._log3)
+                self._call("fmi3EnterInitializationMode", self._fmu.enterInitializationMode, tolerance=tolerance,
+                           startTime=start_time)
+            else:
+                self._callbacks = fmi2CallbackFunctions()
+                self._callbacks.logger = fmi2CallbackLoggerTYPE(self.log)
+                self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+                self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+                try:
+                    from fmpy.logging import addLoggerProxy
 
-            addLoggerProxy(byref(self._callbacks))
-        except Exception:  # pragma: no cover - older fmpy
-            pass
-        try:
-            self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzip,
-                                  modelIdentifier=self.md.coSimulation.modelIdentifier,
-                                  instanceName=instance_name)
-            self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
-            self._call("fmi2SetupExperiment", self._fmu.setupExperiment, tolerance=tolerance, startTime=start_time)
-            self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+                    addLoggerProxy(byref(self._callbacks))
+                except Exception:  # pragma: no cover - older fmpy
+                    pass
+                self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzip,
+                                      modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+                self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+                self._call("fmi2SetupExperiment", self._fmu.setupExperiment, tolerance=tolerance,
+                           startTime=start_time)
+                self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
             if start_values:
                 self.set_values(start_values)
-            self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+            self._call(f"{v}ExitInitializationMode", self._fmu.exitInitializationMode)
         except BaseException:
             self.free()
             raise
+
+    def _log3(self, env, status, category, message):
+        """fmi3LogMessageCallback: into the same log as FMI 2.0's logger."""
+        self.log(env, self.instance_name.encode(), status, category, message)
 
     # ---------------------------------------------------------- plumbing
     def _call(self, what, fn, *args, **kwargs):
@@ -206,72 +234,102 @@ class Slave:
         except KeyError as e:
             raise KeyError(f"{self.path.name} has no variable {e.args[0]!r}") from None
 
+    def _fn(self, name: str) -> str:
+        """``fmi2Name`` or ``fmi3Name``, for messages."""
+        return ("fmi3" if self.fmi3 else "fmi2") + name
+
+    def _typed(self, table, v):
+        """fmpy's setter or getter for variable ``v``, or an FmuError for a type this host does not set."""
+        name = table.get(v.type)
+        if name is None:
+            raise FmuError(f"{self.instance_name}: {v.name} is of type {v.type}, which this host does not handle",
+                           self.instance_name)
+        return getattr(self._fmu, name)
+
     def set_values(self, values: dict) -> None:
-        """Set variables of any type by name."""
-        groups = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], []), "String": ([], [])}
+        """Set variables of any type by name (values converted to the variable's type)."""
+        groups = {}
         for name, value in values.items():
             if name not in self.vars:
                 raise FmuError(f"{self.instance_name}: {self.path.name} has no variable {name!r}", self.instance_name)
             v = self.vars[name]
-            groups[v.type][0].append(v.valueReference)
-            groups[v.type][1].append(value)
-        f = self._fmu
-        for typ, setter in (("Real", f.setReal), ("Integer", f.setInteger),
-                            ("Boolean", f.setBoolean), ("String", f.setString)):
-            vrs, vals = groups[typ]
-            if vrs:
-                if typ == "Real":
-                    vals = [float(x) for x in vals]
-                elif typ == "Integer":
-                    vals = [int(x) for x in vals]
-                elif typ == "Boolean":
-                    vals = [bool(x) for x in vals]
-                else:
-                    vals = [str(x) for x in vals]
-                self._call(f"fmi2Set{typ}", setter, vrs, vals)
+            setter = self._typed(_SETTERS, v)
+            vrs, vals = groups.setdefault(v.type, (setter, [], []))[1:]
+            vrs.append(v.valueReference)
+            vals.append(_CONVERT[v.type](value))
+        for typ, (setter, vrs, vals) in groups.items():
+            self._call(self._fn(_SETTERS[typ][0].upper() + _SETTERS[typ][1:]), setter, vrs, vals)
 
     def set_real(self, vrs, values) -> None:
-        self._call("fmi2SetReal", self._fmu.setReal, vrs, values)
+        if self.fmi3:
+            self._call("fmi3SetFloat64", self._fmu.setFloat64, vrs, values)
+        else:
+            self._call("fmi2SetReal", self._fmu.setReal, vrs, values)
 
     def get_real(self, vrs):
+        if self.fmi3:
+            return self._call("fmi3GetFloat64", self._fmu.getFloat64, vrs)
         return self._call("fmi2GetReal", self._fmu.getReal, vrs)
 
     def get_values(self, names):
         out = {}
         for n in names:
             v = self.vars[n]
-            getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
-                      "Boolean": self._fmu.getBoolean, "String": self._fmu.getString}[v.type]
-            out[n] = self._call(f"fmi2Get{v.type}", getter, [v.valueReference])[0]
+            getter = self._typed(_GETTERS, v)
+            out[n] = self._call(self._fn(_GETTERS[v.type][0].upper() + _GETTERS[v.type][1:]), getter,
+                                [v.valueReference])[0]
         return out
 
     def do_step(self, t: float, h: float) -> None:
-        self._call(f"fmi2DoStep(t = {t:.9g} s, h = {h:.3g} s)", self._fmu.doStep, t, h)
+        self._call(f"{self._fn('DoStep')}(t = {t:.9g} s, h = {h:.3g} s)", self._fmu.doStep, t, h)
 
     def real_port(self, names, setting: bool = False) -> "RealPort":
         """A fast getter (or setter) of the Real variables ``names``, for a master's inner loop."""
         return RealPort(self, names, setting)
 
     def stepper(self):
-        """A fast ``fmi2DoStep(t, h)``: raises :class:`FmiStatus` on a status worse than Warning."""
-        f = self._fmu._functions["fmi2DoStep"]
-        c = self._fmu.component
+        """A fast ``DoStep(t, h)``: raises :class:`FmiStatus` on a status worse than Warning.
 
-        def do_step(t, h):
-            status = f(c, t, h, 1)
-            if status > 1:
-                raise FmiStatus("fmi2DoStep", status)
+        For FMI 3.0 a request to terminate the simulation (``terminateSimulation``) with an OK
+        status is reported the same way, as the step's failure.
+        """
+        c = self._fmu.component
+        if self.fmi3:
+            f = self._fmu._functions["fmi3DoStep"]
+            flags = [ctypes.c_bool() for _ in range(3)]
+            last = ctypes.c_double()
+            refs = [byref(x) for x in flags] + [byref(last)]
+
+            def do_step(t, h):
+                status = f(c, t, h, True, *refs)
+                if status > 1 or flags[1].value:
+                    raise FmiStatus("fmi3DoStep", max(status, 2))
+        else:
+            f = self._fmu._functions["fmi2DoStep"]
+
+            def do_step(t, h):
+                status = f(c, t, h, 1)
+                if status > 1:
+                    raise FmiStatus("fmi2DoStep", status)
 
         return do_step
 
     def get_state(self):
+        if self.fmi3:
+            return self._call("fmi3GetFMUState", self._fmu.getFMUState)
         return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
 
     def set_state(self, state) -> None:
-        self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+        if self.fmi3:
+            self._call("fmi3SetFMUState", self._fmu.setFMUState, state)
+        else:
+            self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
 
     def free_state(self, state) -> None:
-        self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
+        if self.fmi3:
+            self._call("fmi3FreeFMUState", self._fmu.freeFMUState, state)
+        else:
+            self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
 
     def free(self) -> None:
         """Terminate and free the instance (idempotent). The shared library stays loaded (see above)."""
@@ -282,7 +340,10 @@ class Slave:
             except Exception:
                 pass
             try:
-                f.fmi2FreeInstance(f.component)
+                if self.fmi3:
+                    f.fmi3FreeInstance(f.component)
+                else:
+                    f.fmi2FreeInstance(f.component)
             except Exception:
                 pass
 

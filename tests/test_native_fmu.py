@@ -242,10 +242,19 @@ def test_fmi3_equals_fmi2_bit_for_bit(native_fmus, case):
     assert np.array_equal(two, three)
 
 
-def test_regression_references_pass(native_fmu):
-    rep = regress(native_fmu)
+@pytest.mark.parametrize("version", [2, 3])
+def test_regression_references_pass(native_fmus, version):
+    rep = regress(native_fmus[version])  # the FMI 3.0 FMU through the same host (inpipe.fmi_host)
     assert rep.ok, "\n".join(rep.lines())
     assert len(rep.cases) >= 3
+
+
+def test_the_master_runs_the_fmi3_plant_as_the_fmi2_one(native_fmus, controller_fmu):
+    runs = [cosimulate(native_fmus[v], controller_fmu, 0.5, plant_start={"equations": "lagrange"},
+                       controller_start={"equations": "lagrange", "law": "lqr", "design": "discrete"})
+            for v in (2, 3)]
+    assert all(r.ok for r in runs) and runs[0].names == runs[1].names
+    assert np.array_equal(runs[0].data, runs[1].data)
 
 
 # ------------------------------------------------------------------ any step size

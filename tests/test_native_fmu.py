@@ -547,3 +547,85 @@ def test_sources_rebuild_the_binary(native_fmus, tmp_path, version):
     # the build flags differ (no -fvisibility=hidden, the optimizer may contract differently): equal to
     # rounding, not bit for bit
     assert np.allclose(got, ref, rtol=1e-12, atol=1e-15)
+
+
+# ------------------------------------------------------------------ found by attacking the FMU (helper review)
+@pytest.mark.parametrize("start,what", [({"M_hull": 1e308}, "c_g = lambda R g = inf"),  # 1.17e308 * 9.8
+                                        ({"I_wheel": 1e308, "n_wheels": 4}, "c_w = Gamma I_wheel = inf"),
+                                        ({"r_wheel": 1e300}, "c_R = R^2 alpha_M = inf"),
+                                        ({"z_0": 1e308}, "the initial state gives z_dot"),
+                                        ({"phi_dot_0": 1e200}, "the initial state gives z_dot")])
+def test_parameters_that_overflow_derived_quantities_are_refused(native_fmu, start, what):
+    # every value finite, but a coefficient computed from them (Eq. 8, 9) or the initial energy is not:
+    # refused at initialization instead of NaN outputs with an OK status
+    with pytest.raises(FmuError, match="fmi2ExitInitializationMode") as ei:
+        Slave(native_fmu, "plant", start_values={"equations": "eq33", **start})
+    assert what in str(ei.value)
+
+
+def test_a_state_taken_after_a_step_at_a_jittered_time_restores(native_fmu):
+    # doStep accepts a t within 1e-12 of the plant's time and sets the plant's time from it
+    with _slave(native_fmu, equations="eq33") as s:
+        s.do_step(-1e-12, 1e-13)
+        st = s.get_state()
+        s.set_state(st)
+        s.free_state(st)
+
+
+def test_poisoned_experiment_and_integrator_memory_are_refused(native_fmu):
+    # the payload starts after the 32-byte header with token[64], fmu_state, mode (int32 each),
+    # mode_age (int64), start_time, rtol (doubles)
+    off = 32 + 64
+    with _slave(native_fmu, equations="eq33", integrator="explicit") as s:
+        s.do_step(0.0, 1e-3)
+        st = s.get_state()
+        good = bytes(s._fmu.serializeFMUstate(st))
+        s.free_state(st)
+        cases = []
+        for fmt, pos, value, msg in (("<i", off + 4, 1, "integrator memory"),  # exponential mode, explicit method
+                                     ("<q", off + 8, 2 ** 62, "integrator memory"),
+                                     ("<d", off + 16, float("nan"), "start time nan s"),
+                                     ("<d", off + 24, -1.0, "tolerance -1 is invalid")):
+            b = bytearray(good)
+            struct.pack_into(fmt, b, pos, value)
+            struct.pack_into("<Q", b, 24, _fnv1a(bytes(b[32:])))
+            cases.append((bytes(b), msg))
+        before = s.get_real(s.vr(OUTS))
+        for blob, msg in cases:
+            s.log.records.clear()
+            with pytest.raises(Exception):
+                s.set_state(s._fmu.deSerializeFMUstate(blob))
+            assert any(msg in r.message for r in s.log.records), (msg, [r.message for r in s.log.records])
+            assert s.get_real(s.vr(OUTS)) == before
+
+
+def test_discarded_steps_log_at_discard_level(native_fmu):
+    with _slave(native_fmu) as s:
+        s.set_real(s.vr(["T_m"]), [float("nan")])
+        with pytest.raises(FmuError):
+            s.do_step(0.0, 1e-3)
+        assert [r.status for r in s.log.records if "T_m = nan" in r.message] == ["DISCARD"]
+
+
+def test_fmi3_time_follows_the_calling_sequence(native_fmus):
+    md = read_model_description(str(native_fmus[3]))
+    d = extract(str(native_fmus[3]))
+    log = []
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="t")
+    fmu.instantiate(loggingOn=True, logMessage=lambda env, st, cat, msg: log.append(msg.decode()))
+    try:
+        with pytest.raises(Exception):
+            fmu.getFloat64([len(VARIABLES)])  # time, before initialization: refused like every getter
+        assert any("may not be called in state Instantiated" in m for m in log)
+        fmu.enterInitializationMode(startTime=0.5)
+        with pytest.raises(Exception):
+            fmu.setFloat64([len(VARIABLES)], [1.0])
+        assert any("time (value reference 31) is the independent variable" in m for m in log)
+        fmu.exitInitializationMode()
+        assert fmu.getFloat64([len(VARIABLES)]) == [0.5]
+        fmu.doStep(0.5, 1e-3)
+        assert fmu.getFloat64([len(VARIABLES)]) == [0.5 + 1e-3]
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(d, ignore_errors=True)

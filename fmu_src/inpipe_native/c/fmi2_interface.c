@@ -254,7 +254,7 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 {
     GUARD();
     (void)s, (void)value;
-    inpipe_fmu_log(FMU, INPIPE_ERROR, "fmi2GetStatus: no status of kind %d (doStep never returns fmi2Pending)", (int)s);
+    inpipe_fmu_log(FMU, INPIPE_DISCARD, "fmi2GetStatus: no status of kind %d (doStep never returns fmi2Pending)", (int)s);
     return fmi2Discard;
 }
 
@@ -267,7 +267,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
         *value = up ? f->plant.t : f->start_time;
         return fmi2OK;
     }
-    inpipe_fmu_log(FMU, INPIPE_ERROR, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is available (kind %d)", (int)s);
+    inpipe_fmu_log(FMU, INPIPE_DISCARD, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is available (kind %d)", (int)s);
     return fmi2Discard;
 }
 
@@ -275,7 +275,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 {
     GUARD();
     (void)value;
-    inpipe_fmu_log(FMU, INPIPE_ERROR, "fmi2GetIntegerStatus: no status of kind %d", (int)s);
+    inpipe_fmu_log(FMU, INPIPE_DISCARD, "fmi2GetIntegerStatus: no status of kind %d", (int)s);
     return fmi2Discard;
 }
 
@@ -288,7 +288,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
         *value = FMU->state == INPIPE_STEP_DISCARDED ? fmi2True : fmi2False;
         return fmi2OK;
     }
-    inpipe_fmu_log(FMU, INPIPE_ERROR, "fmi2GetBooleanStatus: only fmi2Terminated is available (kind %d)", (int)s);
+    inpipe_fmu_log(FMU, INPIPE_DISCARD, "fmi2GetBooleanStatus: only fmi2Terminated is available (kind %d)", (int)s);
     return fmi2Discard;
 }
 
@@ -296,6 +296,6 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 {
     GUARD();
     (void)value;
-    inpipe_fmu_log(FMU, INPIPE_ERROR, "fmi2GetStringStatus: no status of kind %d", (int)s);
+    inpipe_fmu_log(FMU, INPIPE_DISCARD, "fmi2GetStringStatus: no status of kind %d", (int)s);
     return fmi2Discard;
 }

@@ -183,12 +183,13 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     for (i = 0; i < nvr && vr != NULL; i++)
         if (vr[i] == TIME_VR)
             break;
-    if (vr == NULL || i == nvr) /* no time among them */
+    if (vr == NULL || values == NULL || i == nvr) /* no time among them: all checks in the runtime */
         return (fmi3Status)inpipe_fmu_get_real(FMU, "fmi3GetFloat64", vr, nvr, values);
+    if (!inpipe_fmu_allowed(FMU, "fmi3GetFloat64", S(INITIALIZATION) | S(STEP_COMPLETE) | S(STEP_DISCARDED) |
+                                                   S(TERMINATED) | S(ERROR_STATE)))
+        return fmi3Error;
     for (i = 0; i < nvr; i++) {
         if (vr[i] == TIME_VR) {
-            if (values == NULL)
-                return fmi3Error;
             values[i] = current_time(FMU);
             continue;
         }
@@ -202,9 +203,17 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Float64 values[], size_t nValues)
 {
+    size_t i;
     GUARD();
     if (!scalars(FMU, "fmi3SetFloat64", nvr, nValues))
         return fmi3Error;
+    for (i = 0; i < nvr && vr != NULL; i++) {
+        if (vr[i] == TIME_VR) {
+            inpipe_fmu_log(FMU, INPIPE_ERROR, "fmi3SetFloat64: time (value reference %u) is the independent variable: "
+                                              "it cannot be set", (unsigned)TIME_VR);
+            return fmi3Error;
+        }
+    }
     return (fmi3Status)inpipe_fmu_set_real(FMU, "fmi3SetFloat64", vr, nvr, values);
 }
 

@@ -224,8 +224,8 @@ static void publish(inpipe_fmu *f)
     f->real[VR_alpha] = p->y[2];
     f->real[VR_alpha_dot] = p->y[3];
     f->real[VR_z] = p->y[4];
-    f->real[VR_z_dot] = inpipe_plant_z_dot(p);
-    f->real[VR_E_mech] = inpipe_plant_mechanical_energy(p);
+    f->real[VR_z_dot] = p->z_dot;
+    f->real[VR_E_mech] = p->E_mech;
 }
 
 /* Outputs from the start values (during initialization): the initial state, z_dot by Eq. 3 and
@@ -276,10 +276,10 @@ inpipe_status inpipe_fmu_do_step(inpipe_fmu *f, double t, double h)
         inpipe_fmu_log(f, INPIPE_ERROR, "illegal call: %s", msg);
         return INPIPE_ERROR;
     case INPIPE_PLANT_BAD_INPUT:
-        inpipe_fmu_log(f, INPIPE_ERROR, "bad input: %s", msg);
+        inpipe_fmu_log(f, INPIPE_DISCARD, "bad input: %s", msg);
         break;
     default:
-        inpipe_fmu_log(f, INPIPE_ERROR, "step [%.9g, %.9g] s failed: %s", t, t + h, msg);
+        inpipe_fmu_log(f, INPIPE_DISCARD, "step [%.9g, %.9g] s failed: %s", t, t + h, msg);
         break;
     }
     f->state = INPIPE_STEP_DISCARDED;
@@ -556,6 +556,11 @@ static int validate(inpipe_fmu *f, const char *fn, const state_blob *s, inpipe_p
             return 0;
         }
     }
+    if (!isfinite(b->start_time) || !(isfinite(b->rtol) && b->rtol > 0.0 && b->rtol < 1.0)) {
+        inpipe_fmu_log(f, INPIPE_ERROR, "%s: the state's start time %g s or tolerance %g is invalid", fn,
+                       b->start_time, b->rtol);
+        return 0;
+    }
     if (!initialized(b->fmu_state))
         return 1;
     /* The plant: its parameters must pass the checks of initialization, its state must be finite. */
@@ -578,7 +583,9 @@ static int validate(inpipe_fmu *f, const char *fn, const state_blob *s, inpipe_p
             return 0;
         }
     }
-    if (!(isfinite(b->t) && b->t >= b->start_time && isfinite(b->T_m) && isfinite(b->T_s))) {
+    /* the plant's time is the host's t + h, and doStep accepts a t within 1e-12 of the plant's */
+    if (!(isfinite(b->t) && b->t >= b->start_time - 1e-12 * fmax(1.0, fabs(b->start_time)) && isfinite(b->T_m) &&
+          isfinite(b->T_s))) {
         inpipe_fmu_log(f, INPIPE_ERROR, "%s: the state's time %g s (start %g s) or torques (%g, %g) N.m are not "
                                         "finite and in order", fn, b->t, b->start_time, b->T_m, b->T_s);
         return 0;
@@ -588,8 +595,10 @@ static int validate(inpipe_fmu *f, const char *fn, const state_blob *s, inpipe_p
                        fabs(b->y[2]), cfg.alpha_max);
         return 0;
     }
-    if (!(isfinite(b->h) && b->h >= 0.0 && (b->mode == INPIPE_MODE_EXPLICIT || b->mode == INPIPE_MODE_EXPONENTIAL) &&
-          b->mode_age >= 0)) {
+    if (!(isfinite(b->h) && b->h >= 0.0 && /* any h: the next step uses min(h, its step size) */
+          (b->mode == INPIPE_MODE_EXPLICIT || b->mode == INPIPE_MODE_EXPONENTIAL) &&
+          (plant->integ.method == INPIPE_METHOD_AUTO || b->mode == (plant->integ.method == INPIPE_METHOD_EXPONENTIAL)) &&
+          b->mode_age >= 0 && b->mode_age <= 2000000000)) {
         inpipe_fmu_log(f, INPIPE_ERROR, "%s: the state's integrator memory (h = %g s, mode %d, age %lld) is invalid",
                        fn, b->h, (int)b->mode, (long long)b->mode_age);
         return 0;
@@ -601,6 +610,11 @@ static int validate(inpipe_fmu *f, const char *fn, const state_blob *s, inpipe_p
     plant->integ.h = b->h;
     plant->integ.mode = b->mode;
     plant->integ.mode_age = (long)b->mode_age;
+    if (inpipe_plant_outputs(plant)) {
+        inpipe_fmu_log(f, INPIPE_ERROR, "%s: the state's outputs z_dot = %g m/s, E_mech = %g J are not finite", fn,
+                       plant->z_dot, plant->E_mech);
+        return 0;
+    }
     return 1;
 }
 

@@ -9,7 +9,8 @@
  * before aug_prepare). inpipe_expm is the same method on a full matrix.
  *
  * Differences from integrator.py, by design: the substep budget grows with the communication step
- * (max(max_substeps_min, ceil(H max_substeps_per_second)) attempts), and a failed step leaves y and
+ * (max(max_substeps_min, ceil(H max_substeps_per_second)) attempts, at most max_substeps_max), and a
+ * failed step leaves y and
  * the persistent state (h, mode, mode_age) as they were on entry.
  *
  * No heap, no globals: all work arrays are on the stack, sized by INPIPE_EXPM_NMAX. C99, libc/libm.
@@ -884,6 +885,7 @@ void inpipe_integrator_init(inpipe_integrator *it, double rtol, double alpha_max
     it->alpha_max = alpha_max;
     it->max_substeps_per_second = 2e7;
     it->max_substeps_min = 20000;
+    it->max_substeps_max = 10000000;
     it->switch_substeps = 12;
     it->retry_after = 200;
     it->method = method;
@@ -1037,8 +1039,8 @@ inpipe_step_status inpipe_integrator_advance(inpipe_integrator *it, const inpipe
     budget_f = ceil(H * it->max_substeps_per_second);
     if (!(budget_f > (double)it->max_substeps_min)) /* also for NaN */
         budget = it->max_substeps_min;
-    else if (budget_f >= (double)LONG_MAX)
-        budget = LONG_MAX;
+    else if (budget_f >= (double)it->max_substeps_max)
+        budget = it->max_substeps_max;
     else
         budget = (long)budget_f;
 
@@ -1150,7 +1152,8 @@ inpipe_step_status inpipe_integrator_advance(inpipe_integrator *it, const inpipe
             goto fail;
         }
     }
-    it->mode_age++;
+    if (it->mode_age < LONG_MAX)
+        it->mode_age++;
     for (i = 0; i < NS; i++)
         y[i] = yc[i];
     return INPIPE_STEP_OK;

@@ -46,8 +46,9 @@ typedef struct {
     double atol;            /* absolute tolerance [SI unit of each component] = atol_scale * rtol */
     double alpha_max;       /* |alpha| limit [rad] */
     double max_substeps_per_second; /* substep budget of a communication step of H seconds:
-                                       max(max_substeps_min, H * this) */
+                                       min(max(max_substeps_min, H * this), max_substeps_max) */
     long max_substeps_min;
+    long max_substeps_max;  /* so that no doStep can run for long: about 10-20 s of work at most */
     int switch_substeps;
     int retry_after;
     inpipe_method method;
@@ -60,7 +61,8 @@ typedef struct {
 } inpipe_integrator;
 
 /* Defaults of integrator.py: atol_scale = 1e-3, switch_substeps = 12, retry_after = 200,
- * substep budget 20000 per communication step of up to 1 ms, and 2e7 per second beyond. */
+ * substep budget 20000 per communication step of up to 1 ms, and 2e7 per second beyond, but never
+ * more than 1e7 in one communication step. */
 void inpipe_integrator_init(inpipe_integrator *it, double rtol, double alpha_max, inpipe_method method);
 
 /* Integrate y (5 values: phi, phi_dot, alpha, alpha_dot, z) from t to t + H with the torques held.

@@ -79,6 +79,33 @@ static int validate_table1(const inpipe_table1 *p, char *msg, size_t n)
     return 0;
 }
 
+/* Each parameter can be finite while a coefficient computed from them overflows (M_hull = 1e308
+ * makes lambda g infinite, and T + V then NaN): refuse that at initialization, naming it. */
+static int check_coefficients(const inpipe_coef *c, char *msg, size_t n)
+{
+    struct { const char *name, *what; double v; } cs[] = {
+        {"R", "r_wheel + b_leg", c->R}, {"c_b", "Gamma alpha_m b^2 + I_B", c->c_b},
+        {"c_R", "R^2 alpha_M", c->c_R}, {"c_w", "Gamma I_wheel", c->c_w}, {"c_f", "Gamma mu b F_N", c->c_f},
+        {"c_g", "lambda R g", c->c_g}, {"lam_g", "lambda g", c->lam_g}};
+    size_t i;
+    for (i = 0; i < sizeof cs / sizeof cs[0]; i++) {
+        if (!isfinite(cs[i].v) || (cs[i].v == 0.0 && strcmp(cs[i].name, "c_f") != 0)) {
+            snprintf(msg, n, "the parameters give %s = %s = %g: expected a finite value%s (a parameter too large "
+                             "or too small for double precision)", cs[i].name, cs[i].what, cs[i].v,
+                     strcmp(cs[i].name, "c_f") ? " > 0" : "");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int inpipe_plant_outputs(inpipe_plant *pl)
+{
+    pl->z_dot = pl->coef.R * tan(pl->y[2]) * pl->y[1];
+    pl->E_mech = inpipe_mechanical_energy(&pl->coef, pl->y);
+    return isfinite(pl->z_dot) && isfinite(pl->E_mech) ? 0 : -1;
+}
+
 static void bind(inpipe_plant *pl)
 {
     pl->eq.rhs = RHS[pl->equations];
@@ -134,12 +161,19 @@ int inpipe_plant_init(inpipe_plant *pl, const inpipe_plant_config *cfg, char *ms
     memset(pl, 0, sizeof *pl);
     pl->equations = eq;
     inpipe_coef_from_table1(&cfg->p, cfg->alpha_op, &pl->coef);
+    if (check_coefficients(&pl->coef, msg, n))
+        return -1;
     bind(pl);
     inpipe_integrator_init(&pl->integ, cfg->rtol, cfg->alpha_max, method);
     pl->t = cfg->t0;
     for (i = 0; i < 4; i++)
         pl->y[i] = cfg->x0[i];
     pl->y[4] = cfg->z0;
+    if (inpipe_plant_outputs(pl)) {
+        snprintf(msg, n, "the initial state gives z_dot = %g m/s, E_mech = %g J: expected finite values "
+                         "(phi_dot_0, alpha_dot_0, alpha_0 or z_0 too large for these parameters)", pl->z_dot, pl->E_mech);
+        return -1;
+    }
     return 0;
 }
 
@@ -197,19 +231,22 @@ inpipe_plant_status inpipe_plant_step(inpipe_plant *pl, double t, double h, doub
             return INPIPE_PLANT_STEP_FAILED;
         }
     }
+    {
+        inpipe_plant next = *pl; /* outputs first: a step whose outputs overflow is not taken */
+        memcpy(next.y, y, sizeof y);
+        if (inpipe_plant_outputs(&next)) {
+            pl->integ = saved;
+            snprintf(msg, n, "the state at t = %.9g s gives z_dot = %g m/s, E_mech = %g J: not finite; state (phi, "
+                             "phi_dot, alpha, alpha_dot, z) = (%.9g, %.9g, %.9g, %.9g, %.9g)", t + h, next.z_dot,
+                     next.E_mech, y[0], y[1], y[2], y[3], y[4]);
+            return INPIPE_PLANT_STEP_FAILED;
+        }
+        pl->z_dot = next.z_dot;
+        pl->E_mech = next.E_mech;
+    }
     memcpy(pl->y, y, sizeof y);
     pl->t = t + h;
     pl->T_m = T_m;
     pl->T_s = T_s;
     return INPIPE_PLANT_OK;
-}
-
-double inpipe_plant_z_dot(const inpipe_plant *pl)
-{
-    return pl->coef.R * tan(pl->y[2]) * pl->y[1];
-}
-
-double inpipe_plant_mechanical_energy(const inpipe_plant *pl)
-{
-    return inpipe_mechanical_energy(&pl->coef, pl->y);
 }

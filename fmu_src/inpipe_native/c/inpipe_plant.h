@@ -36,6 +36,7 @@ typedef struct {
     double t;              /* time [s] */
     double y[INPIPE_N_STATES];
     double T_m, T_s;       /* torques held over the last step [N.m] */
+    double z_dot, E_mech;  /* outputs at t: R tan(alpha) phi_dot [m/s], T + lambda g z [J] */
 } inpipe_plant;
 
 typedef enum {
@@ -58,8 +59,9 @@ inpipe_plant_status inpipe_plant_step(inpipe_plant *pl, double t, double h, doub
 /* dst := src, fixing dst's internal pointers. */
 void inpipe_plant_copy(inpipe_plant *dst, const inpipe_plant *src);
 
-double inpipe_plant_z_dot(const inpipe_plant *pl);           /* R tan(alpha) phi_dot [m/s] (Eq. 3) */
-double inpipe_plant_mechanical_energy(const inpipe_plant *pl); /* T + lambda g z [J] (Eq. 7, 9) */
+/* Recompute z_dot and E_mech from the state; 0 if both are finite, else -1 (the state or parameters
+ * overflow them). Called by init and step; needed only after the state is set from outside. */
+int inpipe_plant_outputs(inpipe_plant *pl);
 
 /* Index of `name` in "paper", "lagrange", "eq33", or -1. */
 int inpipe_equations_from_name(const char *name);

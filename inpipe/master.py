@@ -77,10 +77,9 @@ class CosimResult:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(self.names)
-            for row in self.data:
-                w.writerow([repr(float(v)) for v in row])
+            csv.writer(f).writerow(self.names)  # csv's quoting for the names; numbers need none
+            # repr: the exact double; csv.writer's line end; joined directly, twice as fast as writerow
+            f.writelines(",".join(map(repr, row)) + "\r\n" for row in self.data.tolist())
         return path
 
 

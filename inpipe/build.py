@@ -99,11 +99,6 @@ NATIVE = {Path(f).stem: v for v, f in NATIVE_FILE_NAMES.items()}
 PLANT_IMPLS = ("native", "pythonfmu")
 
 
-def build_native(name: str, out_dir: Path | str = REPO / "build") -> Path:
-    """Build the native plant FMU ``name`` (a key of :data:`NATIVE`) into ``out_dir``."""
-    return build_native_fmu(NATIVE[name], out_dir)
-
-
 def build_plant(out_dir: Path | str = REPO / "build", impl: str = "native") -> Path:
     """The plant FMU of implementation ``impl`` (:data:`PLANT_IMPLS`), built into ``out_dir``.
 

@@ -234,9 +234,9 @@ class Slave:
         except KeyError as e:
             raise KeyError(f"{self.path.name} has no variable {e.args[0]!r}") from None
 
-    def _fn(self, name: str) -> str:
-        """``fmi2Name`` or ``fmi3Name``, for messages."""
-        return ("fmi3" if self.fmi3 else "fmi2") + name
+    def _fn(self, method: str) -> str:
+        """The FMI function behind fmpy's ``method`` ("setReal" -> "fmi2SetReal"), for messages."""
+        return ("fmi3" if self.fmi3 else "fmi2") + method[0].upper() + method[1:]
 
     def _typed(self, table, v):
         """fmpy's setter or getter for variable ``v``, or an FmuError for a type this host does not set."""
@@ -258,7 +258,7 @@ class Slave:
             vrs.append(v.valueReference)
             vals.append(_CONVERT[v.type](value))
         for typ, (setter, vrs, vals) in groups.items():
-            self._call(self._fn(_SETTERS[typ][0].upper() + _SETTERS[typ][1:]), setter, vrs, vals)
+            self._call(self._fn(_SETTERS[typ]), setter, vrs, vals)
 
     def set_real(self, vrs, values) -> None:
         if self.fmi3:
@@ -276,12 +276,11 @@ class Slave:
         for n in names:
             v = self.vars[n]
             getter = self._typed(_GETTERS, v)
-            out[n] = self._call(self._fn(_GETTERS[v.type][0].upper() + _GETTERS[v.type][1:]), getter,
-                                [v.valueReference])[0]
+            out[n] = self._call(self._fn(_GETTERS[v.type]), getter, [v.valueReference])[0]
         return out
 
     def do_step(self, t: float, h: float) -> None:
-        self._call(f"{self._fn('DoStep')}(t = {t:.9g} s, h = {h:.3g} s)", self._fmu.doStep, t, h)
+        self._call(f"{self._fn('doStep')}(t = {t:.9g} s, h = {h:.3g} s)", self._fmu.doStep, t, h)
 
     def real_port(self, names, setting: bool = False) -> "RealPort":
         """A fast getter (or setter) of the Real variables ``names``, for a master's inner loop."""

@@ -716,6 +716,7 @@ def _runner_main() -> None:
         importlib.import_module(m)
     _send_msg(reply, "ready")
     warm = set()
+    code = 0
     try:
         while True:
             req = _recv_msg(0)
@@ -729,6 +730,11 @@ def _runner_main() -> None:
             if out is None:
                 return
             _send_msg(reply, out)
+    except BaseException:  # a defect of the runner: say what, and end non-zero as an uncaught error would
+        import traceback
+
+        traceback.print_exc()
+        code = 1
     finally:
         # End without the interpreter's exit: a pythonfmu 0.7 binary loaded here writes freed memory in
         # its exit-time destructor, which can abort the process noisily after the sweep is done.
@@ -738,7 +744,7 @@ def _runner_main() -> None:
             shutil.rmtree(fmi_host._EXTRACT_ROOT, ignore_errors=True)
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(0)
+        os._exit(code)
 
 
 def _warm_fmus(plant_fmu, controller_fmu) -> None:

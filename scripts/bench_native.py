@@ -35,7 +35,7 @@ sys.path.insert(0, str(REPO / "scripts"))
 
 from _floor import build_floor_like  # noqa: E402
 from _refsolve import held_input_reference, span_error  # noqa: E402
-from bench_plant import CASES, OUTS, closed_loop_torques, time_segment  # noqa: E402
+from bench_plant import CASES, closed_loop_torques, time_segment  # noqa: E402
 from inpipe.build import build_fmu  # noqa: E402
 from inpipe.fmi_host import Slave  # noqa: E402
 from inpipe.master import cosimulate  # noqa: E402

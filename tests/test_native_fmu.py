@@ -5,7 +5,6 @@ test_plant_fmu.py), scipy's DOP853 at rtol 1e-13 (tests/_refsolve.py), the store
 regression references (refs/, scripts/make_regression_refs.py), and the FMI 2.0 / 3.0
 standards for the calling sequence.
 """
-import ctypes
 import math
 import shutil
 import struct
